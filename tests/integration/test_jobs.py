@@ -1,0 +1,122 @@
+"""Jobs end to end with a real Celery worker over a real Redis, results in a real PostGIS."""
+
+from __future__ import annotations
+
+import pytest
+from sqlalchemy import func, select, text
+
+from helpers import finished, upload_scene, wait_job
+
+pytestmark = pytest.mark.integration
+
+
+def _db_counts(job_id: str) -> tuple[int, int]:
+    from simt_api.db import session_scope
+    from simt_api.models import Track, TrackPoint
+
+    with session_scope() as db:
+        n_tracks = db.execute(select(func.count(Track.id)).where(Track.job_id == job_id)).scalar_one()
+        n_points = db.execute(select(func.count(TrackPoint.id)).where(TrackPoint.job_id == job_id)).scalar_one()
+    return int(n_tracks), int(n_points)
+
+
+def test_job_runs_to_success_with_progress(finished_job):
+    job, seen = finished_job
+    assert job["state"] == "succeeded", job["error"]
+    assert job["progress"] == 1.0 and job["stage"] == "done"
+    assert job["track_count"] > 0
+    progress = {s["progress"] for s in seen}
+    assert len(progress) >= 3, seen
+    assert job["started_at"] and job["finished_at"]
+
+
+def test_tracks_are_georeferenced_geojson_in_postgis(api_client, finished_job, demo_scene):
+    job, _ = finished_job
+    fc = api_client.get(f"/api/v1/tracks?job={job['id']}").json()
+    assert fc["type"] == "FeatureCollection"
+    feats = fc["features"]
+    assert len(feats) == job["track_count"]
+    import json
+
+    calib = json.loads((demo_scene / "camera.json").read_text())
+    from pyproj import Transformer
+
+    lon0, lat0 = Transformer.from_crs(calib["crs"], "EPSG:4326", always_xy=True).transform(*calib["origin"][:2])
+    for f in feats:
+        coords = f["geometry"]["coordinates"]
+        assert len(coords) == len(f["properties"]["times"]) == len(f["properties"]["pixel_path"])
+        # every vehicle is within a few hundred metres of the site origin
+        for lon, lat in coords[:: max(1, len(coords) // 5)]:
+            assert abs(lon - lon0) < 0.005 and abs(lat - lat0) < 0.005
+        times = f["properties"]["times"]
+        assert times == sorted(times)
+
+    # the bbox filter is a PostGIS query: an empty box far away finds nothing, the site's box finds all
+    assert api_client.get(f"/api/v1/tracks?job={job['id']}&bbox=0,0,1,1").json()["features"] == []
+    box = f"{lon0 - 0.01},{lat0 - 0.01},{lon0 + 0.01},{lat0 + 0.01}"
+    assert len(api_client.get(f"/api/v1/tracks?job={job['id']}&bbox={box}").json()["features"]) == len(feats)
+    assert api_client.get(f"/api/v1/tracks?job={job['id']}&bbox=1,2,3").status_code == 422
+
+    pts = api_client.get(f"/api/v1/tracks/{feats[0]['id']}/points").json()
+    assert len(pts) == feats[0]["properties"]["n_points"]
+    assert all(p["lon"] is not None and p["speed_mps"] is not None for p in pts)
+
+
+def test_raw_video_is_purged_after_processing(finished_job):
+    from simt_api.db import session_scope
+    from simt_api.models import VideoSource
+
+    job, _ = finished_job
+    with session_scope() as db:
+        video = db.get(VideoSource, job["video_id"])
+        assert video is not None and video.storage_key is None and video.purged_at is not None
+        assert video.frames and video.fps
+
+
+def test_bad_video_fails_with_a_clear_reason(api_client, worker, tmp_path):
+    junk = tmp_path / "video.mp4"
+    junk.write_bytes(b"\x00\x00\x00\x18ftypmp42" + bytes(range(256)) * 40)  # an MP4 header, then garbage
+    scene = tmp_path
+    (scene / "scanlines.json").write_text('{"scanlines": [{"id": "a", "points": [[1, 1], [50, 50]]}]}')
+    out = upload_scene(api_client, scene, site="Junk site", calibrated=False)
+    job, _ = wait_job(api_client, out["job"]["id"], until=finished, timeout=120)
+    assert job["state"] == "failed"
+    assert job["error"] and "video" in job["error"].lower()
+    assert job["track_count"] == 0
+
+
+def test_killed_worker_job_is_retried_to_success_without_duplicates(api_client, demo_scene, workers, finished_job):
+    """SIGKILL the worker (main process and pool) mid-job; a new worker finishes it, once."""
+    reference, _ = finished_job
+    out = upload_scene(api_client, demo_scene, site="Crash site")
+    job_id = out["job"]["id"]
+    running, _ = wait_job(
+        api_client, job_id, until=lambda j: j["state"] == "running" and 0 < j["progress"] < 0.8, poll=0.05
+    )
+    worker_killed = running["attempts"]
+    for w in workers.running():  # SIGKILL every worker: no graceful hand-back of the message
+        w.kill()
+    mid = api_client.get(f"/api/v1/jobs/{job_id}").json()
+    assert mid["state"] == "running" and mid["track_count"] == 0  # nothing half-written shows as done
+    assert _db_counts(job_id) == (0, 0)
+
+    workers.start()  # a fresh worker: its reaper sees the stale heartbeat and re-queues the job
+    job, seen = wait_job(api_client, job_id, until=finished, timeout=300)
+    assert job["state"] == "succeeded", job["error"]
+    assert job["attempts"] == worker_killed + 1
+    assert any(s["state"] == "queued" for s in seen)  # it went back to the queue
+    n_tracks, n_points = _db_counts(job_id)
+    assert n_tracks == job["track_count"] == reference["track_count"]
+    ref_tracks, ref_points = _db_counts(reference["id"])
+    assert (n_tracks, n_points) == (ref_tracks, ref_points)
+    from simt_api.db import session_scope
+
+    with session_scope() as db:
+        dup = db.execute(
+            text(
+                "SELECT count(*) FROM (SELECT track_id, frame FROM track_points WHERE job_id = :j "
+                "GROUP BY track_id, frame HAVING count(*) > 1) d"
+            ),
+            {"j": job_id},
+        ).scalar_one()
+    assert dup == 0

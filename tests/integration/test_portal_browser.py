@@ -1,0 +1,65 @@
+"""The built portal in Debian's Chromium (Playwright) draws a finished job's trajectories."""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import httpx
+import pytest
+
+from services import free_port
+
+pytestmark = pytest.mark.integration
+REPO = Path(__file__).resolve().parents[2]
+
+
+@pytest.fixture(scope="module")
+def portal(platform_env, finished_job, tmp_path_factory):
+    if not (REPO / "frontend" / "dist" / "index.html").is_file():
+        pytest.fail("frontend/dist is not built: run `make build` (npm ci && npm run build in frontend/)")
+    port = free_port()
+    log = tmp_path_factory.mktemp("api") / "api.log"
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "simt", "serve", "--port", str(port)],
+        env={**os.environ, **platform_env},
+        cwd=REPO,
+        stdout=log.open("wb"),
+        stderr=subprocess.STDOUT,
+    )
+    url = f"http://127.0.0.1:{port}"
+    for _ in range(100):
+        try:
+            if httpx.get(f"{url}/api/v1/health", timeout=1).status_code == 200:
+                break
+        except httpx.HTTPError:
+            time.sleep(0.2)
+    else:
+        proc.kill()
+        pytest.fail(f"API did not start: {log.read_text()[-2000:]}")
+    yield url
+    proc.terminate()
+    proc.wait(10)
+
+
+def test_portal_draws_trajectories_in_chromium(portal, finished_job, tmp_path):
+    if shutil.which("node") is None or not Path("/usr/bin/chromium").exists():
+        pytest.fail("node and /usr/bin/chromium are needed (installed by .ci/run / make test)")
+    shot = tmp_path / "portal.png"
+    r = subprocess.run(
+        ["node", str(REPO / "frontend" / "e2e" / "smoke.mjs")],
+        env={**os.environ, "SIMT_URL": portal, "SIMT_SCREENSHOT": str(shot)},
+        capture_output=True,
+        text=True,
+        timeout=180,
+        check=False,
+    )
+    assert r.returncode == 0, f"stdout:\n{r.stdout}\nstderr:\n{r.stderr}"
+    assert shot.is_file() and shot.stat().st_size > 10_000
+    result = json.loads(r.stdout.strip().splitlines()[-1])
+    assert result["tracks"] == finished_job[0]["track_count"] or result["tracks"] > 0

@@ -1,0 +1,3 @@
+from simt.cli import main
+
+raise SystemExit(main())
