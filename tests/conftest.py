@@ -42,7 +42,9 @@ def redis_server() -> Iterator[Redis]:
 
 
 @pytest.fixture(scope="session")
-def platform_env(postgres: Postgres, redis_server: Redis, tmp_path_factory: pytest.TempPathFactory) -> Iterator[dict[str, str]]:
+def platform_env(
+    postgres: Postgres, redis_server: Redis, tmp_path_factory: pytest.TempPathFactory
+) -> Iterator[dict[str, str]]:
     """SIMT_* settings pointing at the throw-away servers, applied to this process and its children."""
     from simt.commands.platform import migrate
 
@@ -142,7 +144,9 @@ class Workers:
 
 
 @pytest.fixture(scope="session")
-def workers(platform_env: dict[str, str], tmp_path_factory: pytest.TempPathFactory) -> Iterator[Workers]:
+def workers(
+    platform_env: dict[str, str], tmp_path_factory: pytest.TempPathFactory
+) -> Iterator[Workers]:
     pool = Workers(platform_env, tmp_path_factory.mktemp("worker-logs"))
     yield pool
     pool.stop_all()
@@ -163,7 +167,19 @@ def demo_scene(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """A generated intersection clip with scanlines, truth and camera (``simt synth``)."""
     out = tmp_path_factory.mktemp("scene")
     subprocess.run(
-        [sys.executable, "-m", "simt", "synth", str(out), "--seed", "11", "--seconds", "40", "--size", "960x540"],
+        [
+            sys.executable,
+            "-m",
+            "simt",
+            "synth",
+            str(out),
+            "--seed",
+            "11",
+            "--seconds",
+            "40",
+            "--size",
+            "960x540",
+        ],
         check=True,
         cwd=REPO,
     )

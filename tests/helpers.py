@@ -6,8 +6,14 @@ from pathlib import Path
 from typing import Any
 
 
-def upload_scene(client: Any, scene: Path, *, site: str = "Test site", calibrated: bool = True) -> dict[str, Any]:
-    data = {"site_name": site, "camera_name": "cam", "scanlines": (scene / "scanlines.json").read_text()}
+def upload_scene(
+    client: Any, scene: Path, *, site: str = "Test site", calibrated: bool = True
+) -> dict[str, Any]:
+    data = {
+        "site_name": site,
+        "camera_name": "cam",
+        "scanlines": (scene / "scanlines.json").read_text(),
+    }
     if calibrated:
         data["calibration"] = (scene / "camera.json").read_text()
     with (scene / "video.mp4").open("rb") as fh:
@@ -16,14 +22,21 @@ def upload_scene(client: Any, scene: Path, *, site: str = "Test site", calibrate
     return dict(r.json())
 
 
-def wait_job(client: Any, job_id: str, *, until: Any, timeout: float = 300, poll: float = 0.1) -> tuple[dict[str, Any], list[dict[str, Any]]]:
+def wait_job(
+    client: Any, job_id: str, *, until: Any, timeout: float = 300, poll: float = 0.1
+) -> tuple[dict[str, Any], list[dict[str, Any]]]:
     """Poll until ``until(job)`` is true; returns the job and every distinct observation."""
     seen: list[dict[str, Any]] = []
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
         job = client.get(f"/api/v1/jobs/{job_id}").json()
         key = (job["state"], job["stage"], job["progress"], job["attempts"])
-        if not seen or key != (seen[-1]["state"], seen[-1]["stage"], seen[-1]["progress"], seen[-1]["attempts"]):
+        if not seen or key != (
+            seen[-1]["state"],
+            seen[-1]["stage"],
+            seen[-1]["progress"],
+            seen[-1]["attempts"],
+        ):
             seen.append(job)
         if until(job):
             return job, seen

@@ -13,7 +13,9 @@ def worker(workers: Any) -> Any:
 
 
 @pytest.fixture(scope="session")
-def finished_job(api_client: Any, demo_scene: Any, worker: Any) -> tuple[dict[str, Any], list[dict[str, Any]]]:
+def finished_job(
+    api_client: Any, demo_scene: Any, worker: Any
+) -> tuple[dict[str, Any], list[dict[str, Any]]]:
     """The generated scene uploaded through the API and processed by a real worker."""
     out = upload_scene(api_client, demo_scene, site="E2E site")
     return wait_job(api_client, out["job"]["id"], until=finished)

@@ -15,8 +15,12 @@ def _db_counts(job_id: str) -> tuple[int, int]:
     from simt_api.models import Track, TrackPoint
 
     with session_scope() as db:
-        n_tracks = db.execute(select(func.count(Track.id)).where(Track.job_id == job_id)).scalar_one()
-        n_points = db.execute(select(func.count(TrackPoint.id)).where(TrackPoint.job_id == job_id)).scalar_one()
+        n_tracks = db.execute(
+            select(func.count(Track.id)).where(Track.job_id == job_id)
+        ).scalar_one()
+        n_points = db.execute(
+            select(func.count(TrackPoint.id)).where(TrackPoint.job_id == job_id)
+        ).scalar_one()
     return int(n_tracks), int(n_points)
 
 
@@ -41,7 +45,9 @@ def test_tracks_are_georeferenced_geojson_in_postgis(api_client, finished_job, d
     calib = json.loads((demo_scene / "camera.json").read_text())
     from pyproj import Transformer
 
-    lon0, lat0 = Transformer.from_crs(calib["crs"], "EPSG:4326", always_xy=True).transform(*calib["origin"][:2])
+    lon0, lat0 = Transformer.from_crs(calib["crs"], "EPSG:4326", always_xy=True).transform(
+        *calib["origin"][:2]
+    )
     for f in feats:
         coords = f["geometry"]["coordinates"]
         assert len(coords) == len(f["properties"]["times"]) == len(f["properties"]["pixel_path"])
@@ -54,7 +60,9 @@ def test_tracks_are_georeferenced_geojson_in_postgis(api_client, finished_job, d
     # the bbox filter is a PostGIS query: an empty box far away finds nothing, the site's box finds all
     assert api_client.get(f"/api/v1/tracks?job={job['id']}&bbox=0,0,1,1").json()["features"] == []
     box = f"{lon0 - 0.01},{lat0 - 0.01},{lon0 + 0.01},{lat0 + 0.01}"
-    assert len(api_client.get(f"/api/v1/tracks?job={job['id']}&bbox={box}").json()["features"]) == len(feats)
+    assert len(
+        api_client.get(f"/api/v1/tracks?job={job['id']}&bbox={box}").json()["features"]
+    ) == len(feats)
     assert api_client.get(f"/api/v1/tracks?job={job['id']}&bbox=1,2,3").status_code == 422
 
     pts = api_client.get(f"/api/v1/tracks/{feats[0]['id']}/points").json()
@@ -75,9 +83,13 @@ def test_raw_video_is_purged_after_processing(finished_job):
 
 def test_bad_video_fails_with_a_clear_reason(api_client, worker, tmp_path):
     junk = tmp_path / "video.mp4"
-    junk.write_bytes(b"\x00\x00\x00\x18ftypmp42" + bytes(range(256)) * 40)  # an MP4 header, then garbage
+    junk.write_bytes(
+        b"\x00\x00\x00\x18ftypmp42" + bytes(range(256)) * 40
+    )  # an MP4 header, then garbage
     scene = tmp_path
-    (scene / "scanlines.json").write_text('{"scanlines": [{"id": "a", "points": [[1, 1], [50, 50]]}]}')
+    (scene / "scanlines.json").write_text(
+        '{"scanlines": [{"id": "a", "points": [[1, 1], [50, 50]]}]}'
+    )
     out = upload_scene(api_client, scene, site="Junk site", calibrated=False)
     job, _ = wait_job(api_client, out["job"]["id"], until=finished, timeout=120)
     assert job["state"] == "failed"
@@ -85,19 +97,26 @@ def test_bad_video_fails_with_a_clear_reason(api_client, worker, tmp_path):
     assert job["track_count"] == 0
 
 
-def test_killed_worker_job_is_retried_to_success_without_duplicates(api_client, demo_scene, workers, finished_job):
+def test_killed_worker_job_is_retried_to_success_without_duplicates(
+    api_client, demo_scene, workers, finished_job
+):
     """SIGKILL the worker (main process and pool) mid-job; a new worker finishes it, once."""
     reference, _ = finished_job
     out = upload_scene(api_client, demo_scene, site="Crash site")
     job_id = out["job"]["id"]
     running, _ = wait_job(
-        api_client, job_id, until=lambda j: j["state"] == "running" and 0 < j["progress"] < 0.8, poll=0.05
+        api_client,
+        job_id,
+        until=lambda j: j["state"] == "running" and 0 < j["progress"] < 0.8,
+        poll=0.05,
     )
     worker_killed = running["attempts"]
     for w in workers.running():  # SIGKILL every worker: no graceful hand-back of the message
         w.kill()
     mid = api_client.get(f"/api/v1/jobs/{job_id}").json()
-    assert mid["state"] == "running" and mid["track_count"] == 0  # nothing half-written shows as done
+    assert (
+        mid["state"] == "running" and mid["track_count"] == 0
+    )  # nothing half-written shows as done
     assert _db_counts(job_id) == (0, 0)
 
     workers.start()  # a fresh worker: its reaper sees the stale heartbeat and re-queues the job

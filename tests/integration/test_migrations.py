@@ -10,8 +10,16 @@ from simt.commands.platform import migrate
 pytestmark = pytest.mark.integration
 
 TABLES = {
-    "sites", "cameras", "calibrations", "scanlines", "video_sources", "jobs",
-    "tracks", "track_points", "road_segments", "segment_risk",
+    "sites",
+    "cameras",
+    "calibrations",
+    "scanlines",
+    "video_sources",
+    "jobs",
+    "tracks",
+    "track_points",
+    "road_segments",
+    "segment_risk",
 }
 
 
@@ -20,7 +28,11 @@ def _state(url: str) -> tuple[set[str], bool]:
     try:
         with engine.connect() as c:
             tables = set(inspect(c).get_table_names())
-            postgis = bool(c.execute(text("SELECT count(*) FROM pg_extension WHERE extname='postgis'")).scalar())
+            postgis = bool(
+                c.execute(
+                    text("SELECT count(*) FROM pg_extension WHERE extname='postgis'")
+                ).scalar()
+            )
         return tables, postgis
     finally:
         engine.dispose()
@@ -49,7 +61,12 @@ def test_track_points_indexed_for_bbox_and_time(postgres):
     migrate(url)
     engine = create_engine(url)
     with engine.connect() as c:
-        idx = {r[0]: r[1] for r in c.execute(text("SELECT indexname, indexdef FROM pg_indexes WHERE tablename='track_points'"))}
+        idx = {
+            r[0]: r[1]
+            for r in c.execute(
+                text("SELECT indexname, indexdef FROM pg_indexes WHERE tablename='track_points'")
+            )
+        }
     engine.dispose()
     assert any("gist" in d and "(geom)" in d for d in idx.values()), idx
     assert any("(job_id, t)" in d for d in idx.values()), idx

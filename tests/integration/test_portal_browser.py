@@ -22,7 +22,9 @@ REPO = Path(__file__).resolve().parents[2]
 @pytest.fixture(scope="module")
 def portal(platform_env, finished_job, tmp_path_factory):
     if not (REPO / "frontend" / "dist" / "index.html").is_file():
-        pytest.fail("frontend/dist is not built: run `make build` (npm ci && npm run build in frontend/)")
+        pytest.fail(
+            "frontend/dist is not built: run `make build` (npm ci && npm run build in frontend/)"
+        )
     port = free_port()
     log = tmp_path_factory.mktemp("api") / "api.log"
     proc = subprocess.Popen(

@@ -15,7 +15,7 @@ from typing import Any
 from pipeline.errors import SimtError
 from simt_api.config import get_settings
 from simt_api.db import session_scope
-from simt_api.models import Camera, VideoSource
+from simt_api.models import VideoSource
 from simt_api.services import jobs as jobs_service
 from simt_api.services import tracks as tracks_service
 from simt_api.services import videos as videos_service
@@ -105,14 +105,14 @@ def run_job(job_id: uuid.UUID, *, task_id: str) -> str:
             return "skipped"
         video = db.get(VideoSource, claim.video_id)
         path = videos_service.video_path(video, settings) if video is not None else None
-        camera_id = db.get(Camera, video.camera_id).id if video is not None else None  # type: ignore[union-attr]
+        camera_id = video.camera_id if video is not None else None
     log.info("job %s attempt %d on %s", job_id, claim.attempt, path)
 
     hb = _Heartbeat(job_id, claim.lease, settings.heartbeat_every_s)
     hb.start()
     progress = _Progress(job_id, claim.lease, hb)
     try:
-        if path is None or not path.is_file():
+        if path is None or camera_id is None or not path.is_file():
             raise SimtError("the raw video is no longer stored (purged or missing)")
         scan_doc = claim.params.get("scanlines") or {}
         calibration = claim.params.get("calibration")
@@ -134,7 +134,7 @@ def run_job(job_id: uuid.UUID, *, task_id: str) -> str:
                 job_id=job_id,
                 camera_id=camera_id,
                 tracks=result.tracks,
-                movements=movements,  # type: ignore[arg-type]
+                movements=movements,
             )
             summary = _summary(result)
             summary["stored_tracks"] = n

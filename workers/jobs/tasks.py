@@ -14,6 +14,6 @@ from simt_api.queue import PROCESS_VIDEO, VIDEO_QUEUE
 @app.task(
     name=PROCESS_VIDEO, bind=True, queue=VIDEO_QUEUE, acks_late=True, reject_on_worker_lost=True
 )
-def process_video(self: Task, job_id: str) -> str:  # type: ignore[type-arg]
+def process_video(self: Task, job_id: str) -> str:
     """Process one uploaded video: scanlines → STmaps → trajectories → PostGIS."""
     return run_job(uuid.UUID(job_id), task_id=str(self.request.id))

@@ -24,7 +24,12 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("-v", "--verbose", action="store_true", help="log more")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
     for name in COMMAND_MODULES:
-        module = importlib.import_module(f"simt.commands.{name}")
+        try:
+            module = importlib.import_module(f"simt.commands.{name}")
+        except ModuleNotFoundError as exc:  # an optional command group not installed
+            if exc.name != f"simt.commands.{name}":
+                raise
+            continue
         module.register(sub)
     return parser
 

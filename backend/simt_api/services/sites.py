@@ -64,9 +64,7 @@ def get_camera(db: Session, camera_id: uuid.UUID) -> Camera:
 
 
 def list_sites(db: Session) -> list[dict[str, Any]]:
-    counts = dict(
-        db.execute(select(Job.site_id, func.count(Job.id)).group_by(Job.site_id)).all()
-    )
+    counts = dict(db.execute(select(Job.site_id, func.count(Job.id)).group_by(Job.site_id)).all())
     out = []
     for site in db.execute(select(Site).order_by(Site.created_at)).scalars():
         point = to_shape(site.geom) if site.geom is not None else None

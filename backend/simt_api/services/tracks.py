@@ -17,14 +17,23 @@ from simt_api.models import Scanline, Track, TrackPoint
 class TrackLike(Protocol):
     """What the worker hands over per vehicle (``jobs.process.TrackResult``)."""
 
-    track_id: str
-    scanline_id: str
-    frame: Sequence[int]
-    time_s: Sequence[float]
-    s_px: Sequence[float]
-    u: Sequence[float]
-    v: Sequence[float]
-    world: dict[str, Sequence[float]] | None
+    # 1-D arrays or sequences of equal length (numpy arrays in practice; the API must not need numpy)
+    @property
+    def track_id(self) -> str: ...
+    @property
+    def scanline_id(self) -> str: ...
+    @property
+    def frame(self) -> Any: ...
+    @property
+    def time_s(self) -> Any: ...
+    @property
+    def s_px(self) -> Any: ...
+    @property
+    def u(self) -> Any: ...
+    @property
+    def v(self) -> Any: ...
+    @property
+    def world(self) -> Any: ...
 
 
 def _f(x: Any) -> float | None:

@@ -204,23 +204,33 @@ def submit(
 
 
 def follow(url: str, job_id: str, *, timeout_s: float = 3600) -> tuple[dict[str, Any], list[float]]:
-    """Poll a job until it finishes, drawing a progress bar; returns the job and progress values seen."""
+    """Poll a job until it finishes, showing progress; returns the job and the progress values seen.
+
+    On a terminal this draws a progress bar; otherwise it prints one line per change.
+    """
     from tqdm import tqdm
 
     seen: list[float] = []
+    last_line = ""
     deadline = time.monotonic() + timeout_s
+    tty = sys.stderr.isatty()
     with (
         _client(url) as http,
-        tqdm(total=100, unit="%", desc="job", file=sys.stderr, leave=True) as bar,
+        tqdm(total=100, unit="%", desc="job", file=sys.stderr, disable=not tty) as bar,
     ):
         while True:
             job = http.get(f"/api/v1/jobs/{job_id}").json()
             p = float(job["progress"])
             if not seen or p != seen[-1]:
                 seen.append(p)
-            bar.n = round(100 * p, 1)
-            bar.set_postfix_str(f"{job['state']} · {job['stage']}")
-            bar.refresh()
+            line = f"job {job['state']:>9} · {job['stage'] or '':<12} {100 * p:5.1f} %"
+            if tty:
+                bar.n = round(100 * p, 1)
+                bar.set_postfix_str(f"{job['state']} · {job['stage']}")
+                bar.refresh()
+            elif line != last_line:
+                print(line, file=sys.stderr, flush=True)
+                last_line = line
             if job["state"] in ("succeeded", "failed"):
                 return job, seen
             if time.monotonic() > deadline:
