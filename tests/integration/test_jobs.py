@@ -139,3 +139,28 @@ def test_killed_worker_job_is_retried_to_success_without_duplicates(
             {"j": job_id},
         ).scalar_one()
     assert dup == 0
+
+
+def test_killed_pool_process_is_redelivered_and_taken_over(api_client, demo_scene, workers, finished_job):
+    """SIGKILL only the pool process running the task: Celery re-delivers it to a new one at once."""
+    import os
+    import signal
+
+    import psutil
+
+    reference, _ = finished_job
+    if not workers.running():
+        workers.start()
+    out = upload_scene(api_client, demo_scene, site="Pool crash site")
+    job_id = out["job"]["id"]
+    running, _ = wait_job(
+        api_client, job_id, until=lambda j: j["state"] == "running" and 0 < j["progress"] < 0.8, poll=0.05
+    )
+    children = [c for w in workers.running() for c in psutil.Process(w.proc.pid).children(recursive=True)]
+    assert children, "no pool processes found"
+    for c in children:
+        os.kill(c.pid, signal.SIGKILL)
+    job, _ = wait_job(api_client, job_id, until=finished, timeout=300)
+    assert job["state"] == "succeeded", job["error"]
+    assert job["attempts"] == running["attempts"] + 1
+    assert _db_counts(job_id) == _db_counts(reference["id"])

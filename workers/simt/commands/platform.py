@@ -239,6 +239,8 @@ def follow(url: str, job_id: str, *, timeout_s: float = 3600) -> tuple[dict[str,
 
 
 def cmd_submit(args: argparse.Namespace) -> int:
+    import httpx
+
     try:
         scan = json.loads(args.scanlines.read_text())
         calib = json.loads(args.calibration.read_text()) if args.calibration else None
@@ -249,6 +251,9 @@ def cmd_submit(args: argparse.Namespace) -> int:
         )
     except (OSError, ValueError, RuntimeError) as exc:
         print(f"simt submit: {exc}", file=sys.stderr)
+        return 2
+    except httpx.HTTPError as exc:
+        print(f"simt submit: cannot reach the SIMT server at {args.url}: {exc}", file=sys.stderr)
         return 2
     job_id = out["job"]["id"]
     print(f"job {job_id} queued")
