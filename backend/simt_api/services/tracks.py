@@ -186,9 +186,14 @@ def tracks_geojson(
     sql = _TRACKS_SQL.format(where="".join(f" AND {w}" for w in where))
     features = []
     for r in db.execute(text(sql), params).mappings():
+        times, speeds, us, vs = r["times"], r["speeds"], r["us"], r["vs"]
         geometry = None
         if r["geo"]:
-            coords = [[x, y] for x, y in zip(r["lons"], r["lats"], strict=True) if x is not None]
+            # keep every per-vertex array the same length as the coordinates (TripsLayer needs it)
+            keep = [i for i, x in enumerate(r["lons"]) if x is not None]
+            times, speeds = [times[i] for i in keep], [speeds[i] for i in keep]
+            us, vs = [us[i] for i in keep], [vs[i] for i in keep]
+            coords = [[r["lons"][i], r["lats"][i]] for i in keep]
             if len(coords) >= 2:
                 geometry = {"type": "LineString", "coordinates": coords}
         features.append(
@@ -205,9 +210,9 @@ def tracks_geojson(
                     "t_end": r["t_end"],
                     "n_points": r["n_points"],
                     "mean_speed_mps": r["mean_speed_mps"],
-                    "times": r["times"],
-                    "speeds": r["speeds"],
-                    "pixel_path": [[u, v] for u, v in zip(r["us"], r["vs"], strict=True)],
+                    "times": times,
+                    "speeds": speeds,
+                    "pixel_path": [[u, v] for u, v in zip(us, vs, strict=True)],
                 },
             }
         )

@@ -1,0 +1,218 @@
+#!/usr/bin/env node
+/**
+ * End-to-end smoke test of the SIMT portal against a running API (which serves frontend/dist).
+ *
+ *   SIMT_URL=http://127.0.0.1:8000 node frontend/e2e/smoke.mjs
+ *
+ * Opens the portal in headless Debian Chromium (playwright-core, no downloaded browser), waits
+ * for window.__SIMT_READY__.tracks > 0, takes a screenshot and checks FROM THE SCREENSHOT PIXELS
+ * that trajectories were drawn: pixels in the speed-ramp colours inside the map area, outside the
+ * HTML overlays (legend, controls), must reach a threshold. Prints one line of JSON; exits 0 on
+ * success, 1 on failure.
+ *
+ * Environment:
+ *   SIMT_URL         portal URL (default http://127.0.0.1:8000)
+ *   SIMT_SCREENSHOT  where to write the PNG (default /tmp/simt-smoke.png)
+ *   SIMT_TIMEOUT_MS  how long to wait for the tracks layer (default 60000)
+ *   SIMT_MIN_PIXELS  ramp-coloured pixels required (default 500)
+ *   CHROMIUM_PATH    browser binary (default /usr/bin/chromium)
+ */
+import {readFileSync} from 'node:fs';
+import {dirname, join} from 'node:path';
+import {fileURLToPath} from 'node:url';
+import {chromium} from 'playwright-core';
+import {PNG} from 'pngjs';
+
+const here = dirname(fileURLToPath(import.meta.url));
+const URL_ = process.env.SIMT_URL || 'http://127.0.0.1:8000';
+const SHOT = process.env.SIMT_SCREENSHOT || '/tmp/simt-smoke.png';
+const TIMEOUT = Number(process.env.SIMT_TIMEOUT_MS || 60000);
+const MIN_PIXELS = Number(process.env.SIMT_MIN_PIXELS || 500);
+const CHROMIUM = process.env.CHROMIUM_PATH || '/usr/bin/chromium';
+const VIEWPORT = {width: 1440, height: 900};
+
+// Playwright gives every launch a fresh temporary profile (the --user-data-dir of a manual run).
+const ARGS = [
+  '--headless',
+  '--no-sandbox',
+  '--disable-gpu',
+  '--disable-quic',
+  '--no-first-run',
+  '--disable-background-networking',
+  '--disable-component-update',
+  '--disable-sync',
+  '--enable-unsafe-swiftshader',
+];
+
+const RAMP = JSON.parse(readFileSync(join(here, '../src/map/speed-ramp.json'), 'utf8')).stops;
+
+/** 64 colours sampled along the ramp (same interpolation as src/map/colors.ts). */
+export function rampSamples(stops = RAMP, n = 64) {
+  const out = [];
+  for (let k = 0; k < n; k++) {
+    const x = (k / (n - 1)) * (stops.length - 1);
+    const i = Math.min(Math.floor(x), stops.length - 2);
+    const f = x - i;
+    out.push(stops[i].map((a, c) => a + (stops[i + 1][c] - a) * f));
+  }
+  return out;
+}
+
+/**
+ * Count pixels of `png` inside `box` (minus `exclude` boxes) whose colour is within `tol` of a ramp
+ * sample and clearly saturated (so the grey grid, text and background never count).
+ */
+export function countRampPixels(png, box, exclude, {tol = 42, minChroma = 70} = {}) {
+  const samples = rampSamples();
+  const tol2 = tol * tol;
+  const x0 = Math.max(0, Math.floor(box.x));
+  const y0 = Math.max(0, Math.floor(box.y));
+  const x1 = Math.min(png.width, Math.ceil(box.x + box.width));
+  const y1 = Math.min(png.height, Math.ceil(box.y + box.height));
+  let count = 0;
+  let area = 0;
+  for (let y = y0; y < y1; y++) {
+    for (let x = x0; x < x1; x++) {
+      if (exclude.some((b) => x >= b.x && x < b.x + b.width && y >= b.y && y < b.y + b.height)) {
+        continue;
+      }
+      area++;
+      const o = (y * png.width + x) * 4;
+      const r = png.data[o];
+      const g = png.data[o + 1];
+      const b = png.data[o + 2];
+      if (Math.max(r, g, b) - Math.min(r, g, b) < minChroma) continue;
+      for (const s of samples) {
+        const d = (r - s[0]) ** 2 + (g - s[1]) ** 2 + (b - s[2]) ** 2;
+        if (d <= tol2) {
+          count++;
+          break;
+        }
+      }
+    }
+  }
+  return {count, area};
+}
+
+/** The outcome of a run: `[result, exitCode]`; printed and exited on only after Chromium closed. */
+function finish(result, code) {
+  return [result, code];
+}
+
+function report([result, code]) {
+  process.stdout.write(`${JSON.stringify(result)}\n`);
+  if (code !== 0) process.stderr.write(`SIMT smoke FAILED: ${result.error}\n`);
+  process.exitCode = code;
+}
+
+async function main() {
+  const started = Date.now();
+  const result = {ok: false, url: URL_, screenshot: SHOT, threshold: MIN_PIXELS};
+  let browser;
+  try {
+    browser = await chromium.launch({executablePath: CHROMIUM, headless: true, args: ARGS});
+  } catch (err) {
+    return finish(
+      {...result, error: `cannot launch ${CHROMIUM}: ${err.message.split('\n')[0]}`},
+      1,
+    );
+  }
+  const consoleErrors = [];
+  try {
+    const page = await browser.newPage({viewport: VIEWPORT, deviceScaleFactor: 1});
+    page.on('console', (m) => m.type() === 'error' && consoleErrors.push(m.text().slice(0, 300)));
+    page.on('pageerror', (e) => consoleErrors.push(`pageerror: ${e.message.slice(0, 300)}`));
+    try {
+      await page.goto(URL_, {waitUntil: 'domcontentloaded', timeout: TIMEOUT});
+    } catch (err) {
+      return finish({...result, error: `cannot open ${URL_}: ${err.message.split('\n')[0]}`}, 1);
+    }
+    try {
+      await page.waitForFunction(() => (window.__SIMT_READY__?.tracks ?? 0) > 0, null, {
+        timeout: Math.max(1000, TIMEOUT - (Date.now() - started)),
+        polling: 250,
+      });
+    } catch {
+      // Say why: the portal's own empty/error state, or what the ready flag says.
+      const why = await page
+        .evaluate(() => {
+          const state = document.querySelector('[data-testid^="state-"]');
+          // The rendered text keeps the line breaks between title and message.
+          // biome-ignore lint/performance/useDomNodeTextContent: rendered text wanted here
+          const raw = state instanceof HTMLElement ? state.innerText : '';
+          return {
+            ready: window.__SIMT_READY__ ?? null,
+            state: state?.getAttribute('data-testid') ?? null,
+            text: raw.replace(/\s+/g, ' ').trim().slice(0, 400) || null,
+          };
+        })
+        .catch(() => ({}));
+      await page.screenshot({path: SHOT}).catch(() => {});
+      const reason = why.ready
+        ? `the selected job has ${why.ready.tracks} tracks`
+        : why.state
+          ? `the page shows ${why.state}: ${why.text}`
+          : 'window.__SIMT_READY__ never appeared';
+      return finish(
+        {
+          ...result,
+          ...why,
+          consoleErrors,
+          error: `no tracks rendered within ${TIMEOUT} ms (${reason})`,
+        },
+        1,
+      );
+    }
+    // Keep the pointer off the map (no tooltip / highlight) and let the compositor catch up.
+    await page.mouse.move(1, 1);
+    await page.evaluate(
+      () =>
+        new Promise((r) =>
+          requestAnimationFrame(() => requestAnimationFrame(() => setTimeout(r, 300))),
+        ),
+    );
+    const ready = await page.evaluate(() => window.__SIMT_READY__);
+    const box = await page.locator('[data-testid="map"]').boundingBox();
+    const exclude = await page.$$eval('[data-testid="map"] [data-overlay]', (els) =>
+      els.map((e) => {
+        const r = e.getBoundingClientRect();
+        return {x: r.x - 2, y: r.y - 2, width: r.width + 4, height: r.height + 4};
+      }),
+    );
+    const buffer = await page.screenshot({path: SHOT});
+    if (!box) return finish({...result, ready, error: 'no [data-testid="map"] element'}, 1);
+    const png = PNG.sync.read(buffer);
+    const {count, area} = countRampPixels(png, box, exclude);
+    const out = {
+      ...result,
+      ok: count >= MIN_PIXELS,
+      tracks: ready?.tracks,
+      job: ready?.job,
+      mode: ready?.mode,
+      rampPixels: count,
+      mapPixels: area,
+      elapsedMs: Date.now() - started,
+      ...(consoleErrors.length ? {consoleErrors} : {}),
+    };
+    if (!out.ok) {
+      return finish(
+        {...out, error: `only ${count} speed-ramp pixels on the map (need ≥ ${MIN_PIXELS})`},
+        1,
+      );
+    }
+    return finish(out, 0);
+  } finally {
+    await browser.close().catch(() => {});
+  }
+}
+
+if (process.argv[1] && fileURLToPath(import.meta.url) === process.argv[1]) {
+  // A hung browser must not hang CI: give up well after the page timeout.
+  setTimeout(() => {
+    report([{ok: false, url: URL_, error: `smoke test hung for ${TIMEOUT + 60000} ms`}, 1]);
+    process.exit(1);
+  }, TIMEOUT + 60000).unref();
+  main()
+    .then(report)
+    .catch((err) => report([{ok: false, url: URL_, error: String(err?.stack || err)}, 1]));
+}

@@ -1,0 +1,85 @@
+/**
+ * Types of the SIMT REST API (`/api/v1`), written by hand from docs/contracts.md.
+ * Only what the portal reads is typed strictly; unknown extras are tolerated.
+ */
+
+export interface Camera {
+  id: string;
+  name: string;
+}
+
+export interface Site {
+  id: string;
+  name: string;
+  lon: number | null;
+  lat: number | null;
+  crs: string | null;
+  cameras: Camera[];
+  job_count: number;
+}
+
+export type JobState = 'queued' | 'running' | 'succeeded' | 'failed';
+
+export interface Job {
+  id: string;
+  video_id: string | null;
+  site_id: string | null;
+  camera_id?: string | null;
+  state: JobState;
+  stage: string | null;
+  /** 0..1 */
+  progress: number | null;
+  error: string | null;
+  attempts: number | null;
+  created_at: string | null;
+  started_at: string | null;
+  finished_at: string | null;
+  track_count: number | null;
+  summary: Record<string, unknown> | null;
+}
+
+export interface Health {
+  status: string;
+  db: boolean;
+  broker: boolean;
+}
+
+export interface TrackProperties {
+  track_id: string;
+  job_id: string;
+  scanline_id: string;
+  movement: string | null;
+  t_start: number;
+  t_end: number;
+  n_points: number;
+  mean_speed_mps: number | null;
+  /** seconds, one per vertex */
+  times: number[];
+  /** m/s, one per vertex (may be empty or contain nulls when not georeferenced) */
+  speeds: (number | null)[] | null;
+  /** image pixel coordinates [u, v], image y down */
+  pixel_path: [number, number][] | null;
+}
+
+export interface LineString {
+  type: 'LineString';
+  coordinates: number[][];
+}
+
+export interface TrackFeature {
+  type: 'Feature';
+  id?: string | number;
+  geometry: LineString | null;
+  properties: TrackProperties;
+}
+
+export interface TrackCollection {
+  type: 'FeatureCollection';
+  features: TrackFeature[];
+}
+
+export const ACTIVE_STATES: readonly JobState[] = ['queued', 'running'];
+
+export function isActive(job: Pick<Job, 'state'>): boolean {
+  return ACTIVE_STATES.includes(job.state);
+}

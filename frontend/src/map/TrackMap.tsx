@@ -1,0 +1,387 @@
+import {MapView, OrthographicView, type PickingInfo} from '@deck.gl/core';
+import {DeckGL} from '@deck.gl/react';
+import {useCallback, useEffect, useMemo, useRef, useState} from 'react';
+import type {Job} from '../api/types';
+import {Legend} from '../components/Legend';
+import {RATES, type Rate, TimeControls} from '../components/TimeControls';
+import {Tooltip} from '../components/Tooltip';
+import {formatDuration, formatRelative, formatSpeed, shortId} from '../format';
+import {useElementSize} from '../hooks/useElementSize';
+import {
+  fitGeo,
+  fitOrtho,
+  type GeoViewState,
+  metersPerPixel,
+  type OrthoViewState,
+  rowsBounds,
+  scaleBar,
+} from './bounds';
+import {speedDomain} from './colors';
+import {makeGrid} from './grid';
+import {makeExtentLayer, makeFrameLayer, makeGridLayer} from './layers/reference';
+import {makeTracksLayer} from './layers/tracks';
+import {type Head, headsAt, makeHeadsLayer, makeTripsLayer} from './layers/trips';
+import {KMH, type TrackRow, type TrackSet, timeExtent} from './rows';
+import {frameSize, scanlineStats, summaryFacts} from './stats';
+
+export interface TrackMapProps {
+  set: TrackSet;
+  job: Job;
+}
+
+type ViewState = GeoViewState | OrthoViewState;
+
+interface Hover {
+  row: TrackRow;
+  x: number;
+  y: number;
+  speedNow?: number | null;
+}
+
+const GEO_VIEW = new MapView({id: 'map', repeat: false});
+const ORTHO_VIEW = new OrthographicView({id: 'ortho', flipY: true});
+const CONTROLLER = {dragRotate: false, touchRotate: false, keyboard: true, doubleClickZoom: true};
+
+function getCursor({isDragging, isHovering}: {isDragging: boolean; isHovering: boolean}) {
+  return isDragging ? 'grabbing' : isHovering ? 'pointer' : 'grab';
+}
+
+/** Trail length of the replay: about 8% of the time span, 3–15 s. */
+export function trailLengthFor(t0: number, t1: number): number {
+  return Math.min(15, Math.max(3, (t1 - t0) * 0.08));
+}
+
+/** deck.gl map of one job's trajectories, with replay, legend, scale bar and tooltips. */
+export function TrackMap({set, job}: TrackMapProps) {
+  const jobId = job.id;
+  const containerRef = useRef<HTMLDivElement>(null);
+  const {width, height} = useElementSize(containerRef);
+  const [hidden, setHidden] = useState<ReadonlySet<string>>(new Set());
+  const [userView, setUserView] = useState<ViewState | null>(null);
+  const [hover, setHover] = useState<Hover | null>(null);
+  const [playing, setPlaying] = useState(false);
+  const [replay, setReplay] = useState(false);
+  const [replayUsed, setReplayUsed] = useState(false);
+  if (replay && !replayUsed) setReplayUsed(true);
+  const [rate, setRate] = useState<Rate>(RATES[1]);
+  const readyRef = useRef(false);
+
+  const {mode, unit} = set;
+  const rows = useMemo(
+    () => (hidden.size ? set.rows.filter((r) => !hidden.has(r.scanlineId)) : set.rows),
+    [set, hidden],
+  );
+  const bounds = useMemo(() => rowsBounds(set.rows), [set]);
+  const grid = useMemo(() => (bounds ? makeGrid(bounds, mode) : null), [bounds, mode]);
+  const domain = useMemo(
+    () =>
+      speedDomain(
+        set.rows.flatMap((r) => r.speeds),
+        unit === KMH ? 20 : 50,
+      ),
+    [set, unit],
+  );
+  const [t0, t1] = useMemo(() => timeExtent(set.rows), [set]);
+  const trailLength = trailLengthFor(t0, t1);
+  const [time, setTime] = useState(t0);
+  const stats = useMemo(() => scanlineStats(set.rows), [set]);
+  const [showScanlines, setShowScanlines] = useState(() => stats.length <= 6);
+  const anyUnknown = useMemo(() => set.rows.some((r) => r.speeds.some((s) => s === null)), [set]);
+
+  const fitted = useMemo<ViewState | null>(() => {
+    if (!bounds || width === 0 || height === 0) return null;
+    const opts = {width, height, padding: Math.min(72, Math.min(width, height) * 0.12)};
+    return mode === 'geo' ? fitGeo(bounds, opts) : fitOrtho(bounds, opts);
+  }, [bounds, width, height, mode]);
+  const view = userView ?? fitted;
+
+  // Replay clock: advances with requestAnimationFrame, wraps after the last trail has faded.
+  useEffect(() => {
+    if (!playing) return;
+    let raf = 0;
+    let last = performance.now();
+    const tick = (now: number) => {
+      const dt = Math.min(1, (now - last) / 1000); // a hidden tab must not jump far
+      last = now;
+      setTime((t) => {
+        const next = t + dt * rate;
+        return next > t1 + trailLength ? t0 : next;
+      });
+      raf = requestAnimationFrame(tick);
+    };
+    raf = requestAnimationFrame(tick);
+    return () => cancelAnimationFrame(raf);
+  }, [playing, rate, t0, t1, trailLength]);
+
+  useEffect(
+    () => () => {
+      window.__SIMT_READY__ = undefined;
+    },
+    [],
+  );
+
+  const gridLayer = useMemo(() => makeGridLayer(grid?.lines ?? []), [grid]);
+  const extentLayer = useMemo(() => makeExtentLayer(bounds), [bounds]);
+  const frame = mode === 'pixel' ? frameSize(job.summary) : null;
+  const frameW = frame?.[0] ?? 0;
+  const frameH = frame?.[1] ?? 0;
+  const frameLayer = useMemo(
+    () => makeFrameLayer(frameW && frameH ? [frameW, frameH] : null),
+    [frameW, frameH],
+  );
+  const tracksLayer = useMemo(
+    () => makeTracksLayer(rows, {domain, dimmed: replay}),
+    [rows, domain, replay],
+  );
+  const heads = useMemo<Head[]>(() => (replay ? headsAt(rows, time) : []), [rows, time, replay]);
+  // Every layer is memoised: a React re-render (the job list polls) must hand deck.gl the same
+  // layer instances, or it redraws the whole map for nothing.
+  const tripsLayer = useMemo(
+    () =>
+      // Built on first use (its attributes cost as much as the paths'), then toggled by `visible`.
+      replayUsed
+        ? makeTripsLayer(rows, {domain, currentTime: time, trailLength, visible: replay})
+        : null,
+    [replayUsed, rows, domain, time, trailLength, replay],
+  );
+  const headsLayer = useMemo(
+    () => makeHeadsLayer(heads, {domain, currentTime: time, visible: replay}),
+    [heads, domain, time, replay],
+  );
+  const layers = useMemo(
+    () => [gridLayer, frameLayer, extentLayer, tracksLayer, tripsLayer, headsLayer],
+    [gridLayer, frameLayer, extentLayer, tracksLayer, tripsLayer, headsLayer],
+  );
+
+  const onPlay = useCallback(
+    (p: boolean) => {
+      if (p && (!replay || time >= t1)) setTime(t0);
+      setReplay(true);
+      setPlaying(p);
+    },
+    [replay, time, t0, t1],
+  );
+
+  // Space plays and pauses, Escape shows all (unless a form control has the focus).
+  useEffect(() => {
+    const onKey = (e: KeyboardEvent) => {
+      const target = e.target as HTMLElement | null;
+      if (target?.closest('input, select, textarea, button, a')) return;
+      if (e.key === ' ') {
+        e.preventDefault();
+        onPlay(!playing);
+      } else if (e.key === 'Escape') {
+        setPlaying(false);
+        setReplay(false);
+      }
+    };
+    window.addEventListener('keydown', onKey);
+    return () => window.removeEventListener('keydown', onKey);
+  }, [onPlay, playing]);
+
+  const onHover = useCallback((info: PickingInfo) => {
+    const obj = info.object as TrackRow | Head | undefined;
+    if (!obj) {
+      setHover(null);
+      return;
+    }
+    if ('row' in obj) setHover({row: obj.row, x: info.x, y: info.y, speedNow: obj.speed});
+    else setHover({row: obj, x: info.x, y: info.y});
+  }, []);
+
+  const onAfterRender = useCallback(() => {
+    if (readyRef.current) return;
+    readyRef.current = true;
+    window.__SIMT_READY__ = {tracks: set.rows.length, job: jobId, mode};
+    containerRef.current?.setAttribute('data-ready', 'true');
+  }, [set, jobId, mode]);
+
+  const zoomBy = (dz: number) => {
+    if (!view) return;
+    setUserView({...view, zoom: Math.min(view.maxZoom, Math.max(view.minZoom, view.zoom + dz))});
+  };
+
+  const scale = useMemo(() => {
+    if (!view) return null;
+    if ('latitude' in view) return scaleBar(metersPerPixel(view.latitude, view.zoom), 'm');
+    return scaleBar(1 / 2 ** view.zoom, 'px');
+  }, [view]);
+
+  const toggleScanline = (id: string) =>
+    setHidden((h) => {
+      const next = new Set(h);
+      if (next.has(id)) next.delete(id);
+      else next.add(id);
+      return next;
+    });
+
+  return (
+    <div className="map" ref={containerRef} data-testid="map" data-mode={mode}>
+      {view ? (
+        <DeckGL
+          key={mode}
+          views={mode === 'geo' ? GEO_VIEW : ORTHO_VIEW}
+          viewState={view as never}
+          onViewStateChange={({viewState}) => setUserView(viewState as ViewState)}
+          controller={CONTROLLER}
+          layers={layers}
+          onHover={onHover}
+          onAfterRender={onAfterRender}
+          getCursor={getCursor}
+        />
+      ) : null}
+
+      <div className="mapinfo overlay" data-overlay="" data-testid="map-info">
+        <div className="mapinfo__head">
+          <span className="mapinfo__title">
+            Job <span className="mono">{shortId(jobId)}</span>
+          </span>
+          <span className="chip" data-testid="coord-mode">
+            {mode === 'geo' ? 'WGS 84 · georeferenced' : 'Image pixels · not georeferenced'}
+          </span>
+        </div>
+        <div className="mapinfo__stats">
+          <span>
+            <strong data-testid="track-count">{rows.length}</strong>
+            {rows.length !== set.rows.length ? ` of ${set.rows.length}` : ''} tracks
+          </span>
+          <span>
+            <strong>{(t1 - t0).toFixed(1)}</strong> s span
+          </span>
+          {set.skipped ? <span className="muted">{set.skipped} without geometry</span> : null}
+        </div>
+        <div className="mapinfo__sub">
+          <span title={job.created_at ?? ''}>uploaded {formatRelative(job.created_at)}</span>
+          {typeof job.summary?.processing_s === 'number' ? null : (
+            <span>processed in {formatDuration(job.started_at, job.finished_at)}</span>
+          )}
+          {summaryFacts(job.summary).map(([k, v]) => (
+            <span key={k}>
+              {k} {v}
+            </span>
+          ))}
+        </div>
+        {stats.length > 1 || stats[0]?.id ? (
+          <button
+            type="button"
+            className="mapinfo__toggle"
+            aria-expanded={showScanlines}
+            data-testid="scanlines-toggle"
+            onClick={() => setShowScanlines((v) => !v)}
+          >
+            <span className={`caret${showScanlines ? ' caret--open' : ''}`} aria-hidden="true" />
+            Scanlines
+            <span className="panel__count">{stats.length}</span>
+            {hidden.size ? <span className="muted">{hidden.size} hidden</span> : null}
+          </button>
+        ) : null}
+        {showScanlines && (stats.length > 1 || stats[0]?.id) ? (
+          <ul className="scanlines" aria-label="Scanlines">
+            {stats.map((s) => (
+              <li key={s.id}>
+                <button
+                  type="button"
+                  className={`scanline${hidden.has(s.id) ? ' is-off' : ''}`}
+                  aria-pressed={!hidden.has(s.id)}
+                  title={hidden.has(s.id) ? 'Show this scanline' : 'Hide this scanline'}
+                  onClick={() => toggleScanline(s.id)}
+                  data-testid="scanline-toggle"
+                >
+                  <span className="scanline__check" aria-hidden="true" />
+                  <span className="scanline__name">{s.id || '—'}</span>
+                  <span className="scanline__n mono">{s.count}</span>
+                  <span className="scanline__v mono">{formatSpeed(s.meanSpeed, unit.label)}</span>
+                </button>
+              </li>
+            ))}
+          </ul>
+        ) : null}
+      </div>
+
+      <div className="mapctl overlay" data-overlay="">
+        <button
+          type="button"
+          className="mapctl__btn"
+          aria-label="Zoom in"
+          onClick={() => zoomBy(1)}
+        >
+          +
+        </button>
+        <button
+          type="button"
+          className="mapctl__btn"
+          aria-label="Zoom out"
+          onClick={() => zoomBy(-1)}
+        >
+          −
+        </button>
+        <button
+          type="button"
+          className="mapctl__btn mapctl__btn--fit"
+          aria-label="Fit to data"
+          title="Fit to data"
+          data-testid="fit-button"
+          onClick={() => setUserView(null)}
+        >
+          <svg viewBox="0 0 16 16" aria-hidden="true">
+            <path d="M2 6V2h4M10 2h4v4M14 10v4h-4M6 14H2v-4" />
+          </svg>
+        </button>
+      </div>
+
+      {mode === 'geo' ? (
+        <div className="compass overlay" data-overlay="" title="North is up">
+          <svg viewBox="0 0 20 26" aria-hidden="true">
+            <path d="M10 2l5 12h-10z" fill="currentColor" />
+            <path d="M10 24l5-10h-10z" fill="none" stroke="currentColor" strokeWidth="1" />
+          </svg>
+          <span>N</span>
+        </div>
+      ) : null}
+
+      <div className="mapfoot">
+        {scale ? (
+          <div className="scalebar overlay" data-overlay="" data-testid="scale-bar">
+            <div className="scalebar__bar" style={{width: `${scale.px}px`}} />
+            <span className="scalebar__label mono">{scale.label}</span>
+            {grid ? (
+              <span className="scalebar__grid mono">
+                grid {grid.step} {grid.unit}
+              </span>
+            ) : null}
+          </div>
+        ) : null}
+        <TimeControls
+          t0={t0}
+          t1={t1}
+          time={time}
+          playing={playing}
+          replay={replay}
+          rate={rate}
+          onTime={(t) => {
+            setReplay(true);
+            setTime(t);
+          }}
+          onPlay={onPlay}
+          onRate={setRate}
+          onShowAll={() => {
+            setPlaying(false);
+            setReplay(false);
+          }}
+        />
+        <Legend domain={domain} unit={unit.label} showUnknown={anyUnknown} />
+      </div>
+
+      {hover ? (
+        <Tooltip
+          row={hover.row}
+          x={hover.x}
+          y={hover.y}
+          bounds={{width, height}}
+          unit={unit.label}
+          {...(hover.speedNow !== undefined ? {speedNow: hover.speedNow} : {})}
+        />
+      ) : null}
+    </div>
+  );
+}
