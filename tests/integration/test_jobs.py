@@ -164,3 +164,18 @@ def test_killed_pool_process_is_redelivered_and_taken_over(api_client, demo_scen
     assert job["state"] == "succeeded", job["error"]
     assert job["attempts"] == running["attempts"] + 1
     assert _db_counts(job_id) == _db_counts(reference["id"])
+
+
+def test_trajectories_download_as_csv(api_client, finished_job):
+    import csv
+    import io
+
+    job, _ = finished_job
+    r = api_client.get(f"/api/v1/tracks.csv?job={job['id']}")
+    assert r.status_code == 200 and r.headers["content-type"].startswith("text/csv")
+    rows = list(csv.DictReader(io.StringIO(r.text)))
+    n_tracks, n_points = _db_counts(job["id"])
+    assert len(rows) == n_points
+    assert len({row["track_id"] for row in rows}) == n_tracks
+    assert {"track_id", "scanline_id", "frame", "time_s", "s_px", "u", "v", "lon", "lat", "speed_mps"} <= set(rows[0])
+    assert all(row["lon"] and row["lat"] for row in rows)

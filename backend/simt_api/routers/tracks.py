@@ -1,10 +1,13 @@
 from __future__ import annotations
 
 import uuid
+from collections.abc import Iterator
 from typing import Annotated, Any
 
 from fastapi import APIRouter, Query
+from fastapi.responses import StreamingResponse
 
+from simt_api.db import session_scope
 from simt_api.deps import DB
 from simt_api.services import jobs as jobs_service
 from simt_api.services import tracks as tracks_service
@@ -32,6 +35,27 @@ def list_tracks(
         t1=t1,
         scanline=scanline,
         limit=limit,
+    )
+
+
+@router.get(
+    ".csv",
+    operation_id="tracks-csv",
+    response_class=StreamingResponse,
+    responses={200: {"content": {"text/csv": {}}, "description": "one row per vehicle per frame"}},
+)
+def tracks_csv(db: DB, job: Annotated[uuid.UUID, Query(description="job id")]) -> StreamingResponse:
+    """Download a job's trajectories as CSV (the columns of `simt process`'s trajectories.csv)."""
+    jobs_service.get(db, job)
+
+    def rows() -> Iterator[str]:  # its own session: the request's may close before streaming ends
+        with session_scope() as stream_db:
+            yield from tracks_service.iter_points_csv(stream_db, job)
+
+    return StreamingResponse(
+        rows(),
+        media_type="text/csv",
+        headers={"Content-Disposition": f'attachment; filename="simt-{job}-trajectories.csv"'},
     )
 
 

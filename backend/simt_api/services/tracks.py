@@ -251,3 +251,40 @@ def track_points(db: Session, track_id: uuid.UUID) -> list[dict[str, Any]]:
         }
         for r in rows
     ]
+
+
+CSV_COLUMNS = (
+    "track_id", "scanline_id", "frame", "time_s", "s_px", "u", "v", "lon", "lat", "speed_mps", "accel_mps2",
+)  # fmt: skip
+
+
+def _cell(x: Any) -> str:
+    if x is None:
+        return ""
+    if isinstance(x, float):
+        return f"{x:.9g}" if math.isfinite(x) else ""
+    return str(x)
+
+
+def iter_points_csv(db: Session, job_id: uuid.UUID, *, batch: int = 5000) -> Iterable[str]:
+    """A job's trajectories as CSV, one row per vehicle per frame (the `simt process` columns).
+
+    Streams from a server-side cursor, so an export never holds the whole job in memory.
+    """
+    yield ",".join(CSV_COLUMNS) + "\n"
+    rows = db.execute(
+        text(
+            "SELECT p.track_id, t.scanline_name, p.frame, p.t, p.s_px, p.u, p.v, ST_X(p.geom), ST_Y(p.geom), "
+            "p.speed_mps, p.accel_mps2 FROM track_points p JOIN tracks t ON t.id = p.track_id "
+            "WHERE p.job_id = :job ORDER BY t.t_start, p.track_id, p.frame"
+        ).execution_options(yield_per=batch),
+        {"job": job_id},
+    )
+    out: list[str] = []
+    for r in rows:
+        out.append(",".join(_cell(x) for x in r) + "\n")
+        if len(out) >= batch:
+            yield "".join(out)
+            out.clear()
+    if out:
+        yield "".join(out)
