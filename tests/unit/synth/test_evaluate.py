@@ -1,0 +1,309 @@
+"""Evaluation metrics on hand-made cases and through the CLI."""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from pipeline.evaluate import Event, Track, count_accuracy, evaluate, match_times, track_events
+
+FPS = 10.0
+L = 200.0
+
+
+def _track(
+    tid: str, t0: float, speed: float, sid: str = "A", t_end: float = 60.0, shift_px: float = 0.0
+) -> Track:
+    """A vehicle entering at t0 and moving at constant speed (px/s), clipped to [0, L]."""
+    frames = np.arange(round(t0 * FPS) - 5, round(t_end * FPS))
+    frames = frames[frames >= 0]
+    t = frames / FPS
+    s = (t - t0) * speed + shift_px
+    keep = (s >= 0) & (s <= L)
+    return Track(tid, sid, frames[keep], t[keep], s[keep], s[keep] - 1.0)
+
+
+def _truth(n: int = 6) -> tuple[list[Track], list[Event]]:
+    tracks = [_track(f"v{i}", 2.0 + 5.0 * i, 50.0 + 3 * i) for i in range(n)]
+    events = []
+    for i, tr in enumerate(tracks):
+        t0 = 2.0 + 5.0 * i
+        events.append(Event(tr.id, "A", "entry", t0))
+        events.append(Event(tr.id, "A", "exit", t0 + L / (50.0 + 3 * i)))
+    return tracks, events
+
+
+def _relabel(tracks: list[Track], prefix: str = "d") -> list[Track]:
+    return [
+        Track(f"{prefix}{k}", t.scanline_id, t.frame, t.time_s, t.s_px)
+        for k, t in enumerate(tracks)
+    ]
+
+
+def test_count_accuracy_formula() -> None:
+    assert count_accuracy(55, 55) == 1.0
+    assert count_accuracy(132, 120) == pytest.approx(0.9)
+    assert count_accuracy(148, 115) == pytest.approx(1 - 33 / 115)
+    assert count_accuracy(0, 0) == 1.0 and count_accuracy(3, 0) == 0.0
+
+
+def test_perfect_detection() -> None:
+    truth, ev = _truth()
+    rep = evaluate(truth, ev, _relabel(truth), {"A": L})
+    tot = rep["total"]
+    assert tot["count_accuracy"] == 1.0
+    assert tot["time_accuracy"] == 1.0 and tot["time_accuracy_mean"] == 1.0
+    assert tot["matched_tracks"] == 6
+    assert tot["position_error_median_px"] == 0.0
+    assert tot["position_error_ground_median_px"] == pytest.approx(1.0)
+
+
+def test_missed_vehicle() -> None:
+    truth, ev = _truth()
+    rep = evaluate(truth, ev, _relabel(truth[:5]), {"A": L})["total"]
+    assert rep["detected_count"] == 5 and rep["count_accuracy"] == pytest.approx(5 / 6)
+    assert rep["time_accuracy"] == pytest.approx(10 / 12)
+    assert rep["track_recall"] == pytest.approx(5 / 6)
+
+
+def test_extra_track_counts_but_does_not_match() -> None:
+    truth, ev = _truth()
+    extra = _track("ghost", 40.0, 80.0)
+    rep = evaluate(truth, ev, [*_relabel(truth), extra], {"A": L})["total"]
+    assert rep["detected_count"] == 7 and rep["count_accuracy"] == pytest.approx(5 / 6)
+    assert rep["time_accuracy"] == 1.0  # truth events all found
+    assert rep["event_precision"] == pytest.approx(12 / 14)
+    assert rep["matched_tracks"] == 6
+
+
+def test_split_track_is_an_overcount() -> None:
+    truth, ev = _truth(1)
+    t = truth[0]
+    half = t.frame.size // 2
+    parts = [
+        Track("a", "A", t.frame[:half], t.time_s[:half], t.s_px[:half]),
+        Track("b", "A", t.frame[half:], t.time_s[half:], t.s_px[half:]),
+    ]
+    rep = evaluate(truth, ev, parts, {"A": L})["total"]
+    assert rep["detected_count"] == 2 and rep["count_accuracy"] == 0.0
+    assert rep["time_accuracy"] == 1.0  # entry from part a, exit from part b
+
+
+@pytest.mark.parametrize(("dt", "matched"), [(0.3, True), (0.49, True), (0.8, False)])
+def test_time_shift_against_tolerance(dt: float, matched: bool) -> None:
+    truth, ev = _truth(3)
+    shifted = [_track(f"d{i}", 2.0 + 5.0 * i + dt, 50.0 + 3 * i) for i in range(3)]
+    rep = evaluate(truth, ev, shifted, {"A": L}, gate_px=100.0)["total"]
+    assert rep["time_accuracy"] == (1.0 if matched else 0.0)
+    # the position error of a time shift is speed * dt
+    assert rep["position_error_median_px"] == pytest.approx(dt * 53.0, rel=0.1)
+
+
+def test_position_shift() -> None:
+    truth, ev = _truth(4)
+    det = [_track(f"d{i}", 2.0 + 5.0 * i, 50.0 + 3 * i, shift_px=4.0) for i in range(4)]
+    rep = evaluate(truth, ev, det, {"A": L})["total"]
+    assert rep["position_error_median_px"] == pytest.approx(4.0, abs=0.01)
+    assert rep["matched_tracks"] == 4
+    far = [_track(f"d{i}", 2.0 + 5.0 * i, 50.0 + 3 * i, shift_px=60.0) for i in range(4)]
+    assert evaluate(truth, ev, far, {"A": L})["total"]["matched_tracks"] == 0
+
+
+def test_one_to_one_event_matching() -> None:
+    # two detections near one truth event: only one matches
+    assert len(match_times([10.0], [10.1, 10.2], 0.5)) == 1
+    # the assignment maximises matches: a greedy nearest choice would lose one
+    m = match_times([10.0, 10.6], [10.3, 11.0], 0.5)
+    assert len(m) == 2
+
+
+def test_track_events_interpolate_and_edges() -> None:
+    t = np.array([1.0, 1.1, 1.2, 1.3])
+    tr = Track("x", "A", np.arange(4), t, np.array([-10.0, 10.0, 30.0, 50.0]))
+    en, ex = track_events(tr, 40.0)
+    assert en == pytest.approx(1.05) and ex == pytest.approx(1.25)
+    inside = Track("y", "A", np.arange(4), t, np.array([60.0, 80.0, 100.0, 120.0]))
+    assert track_events(inside, 200.0) == (None, None)
+    # starts 3 px inside at 100 px/s: extrapolated 0.03 s back
+    near = Track("z", "A", np.arange(4), t, np.array([3.0, 13.0, 23.0, 33.0]))
+    assert track_events(near, 200.0)[0] == pytest.approx(0.97)
+
+
+def test_scanlines_are_separate() -> None:
+    truth, ev = _truth(2)
+    wrong = [Track(f"d{k}", "B", t.frame, t.time_s, t.s_px) for k, t in enumerate(truth)]
+    rep = evaluate(truth, ev, wrong, {"A": L, "B": L})
+    by = {r["scanline_id"]: r for r in rep["scanlines"]}
+    assert by["A"]["detected_count"] == 0 and by["B"]["detected_count"] == 2
+    assert by["B"]["count_accuracy"] == 0.0 and rep["total"]["time_accuracy"] == 0.0
+
+
+# --- CLI ----------------------------------------------------------------------------------
+
+
+def _parser() -> argparse.ArgumentParser:
+    from simt.commands import evaluate as ev_cmd
+    from simt.commands import synth as synth_cmd
+
+    p = argparse.ArgumentParser()
+    sub = p.add_subparsers(dest="command", required=True)
+    synth_cmd.register(sub)
+    ev_cmd.register(sub)
+    return p
+
+
+def _run(argv: list[str]) -> int:
+    args = _parser().parse_args(argv)
+    return int(args.handler(args))
+
+
+@pytest.fixture(scope="module")
+def gt(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    out = tmp_path_factory.mktemp("gt")
+    assert (
+        _run(
+            [
+                "synth",
+                str(out),
+                "--seed",
+                "2",
+                "--seconds",
+                "6",
+                "--size",
+                "320x180",
+                "--fps",
+                "15",
+                "--quiet",
+            ]
+        )
+        == 0
+    )
+    return out
+
+
+def test_synth_cli_writes_everything(gt: Path) -> None:
+    import av
+
+    for name in (
+        "video.mp4",
+        "scanlines.json",
+        "truth.csv",
+        "truth_events.csv",
+        "camera.json",
+        "scene.json",
+    ):
+        assert (gt / name).is_file(), name
+    with av.open(str(gt / "video.mp4")) as c:
+        st = c.streams.video[0]
+        assert st.codec_context.name == "h264" and st.codec_context.pix_fmt == "yuv420p"
+        n = sum(1 for _ in c.decode(video=0))
+    assert n == 90
+    scene = json.loads((gt / "scene.json").read_text())
+    assert scene["seed"] == 2 and scene["size"] == [320, 180] and scene["frames"] == 90
+    assert {"lanes", "signal_plan", "vehicles"} <= set(scene)
+    with (gt / "truth.csv").open() as fh:
+        header = next(csv.reader(fh))
+    assert header == [
+        "vehicle_id",
+        "scanline_id",
+        "frame",
+        "time_s",
+        "s_px",
+        "s_px_ground",
+        "u",
+        "v",
+        "x",
+        "y",
+    ]
+    with (gt / "truth_events.csv").open() as fh:
+        assert next(csv.reader(fh)) == ["vehicle_id", "scanline_id", "entry_time_s", "exit_time_s"]
+
+
+def _write_traj(
+    path: Path, rows: list[dict[str, str]], drop: set[str] = frozenset(), dt: float = 0.0
+) -> None:  # type: ignore[assignment]
+    with path.open("w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["track_id", "scanline_id", "frame", "time_s", "s_px", "u", "v"])
+        for r in rows:
+            if r["vehicle_id"] in drop:
+                continue
+            w.writerow(
+                [
+                    f"t{r['vehicle_id']}",
+                    r["scanline_id"],
+                    r["frame"],
+                    float(r["time_s"]) + dt,
+                    r["s_px"],
+                    r["u"],
+                    r["v"],
+                ]
+            )
+
+
+def test_evaluate_cli_perfect_and_missing(
+    gt: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    with (gt / "truth.csv").open() as fh:
+        rows = list(csv.DictReader(fh))
+    assert rows
+    perfect = tmp_path / "perfect.csv"
+    _write_traj(perfect, rows)
+    out = tmp_path / "rep.json"
+    assert (
+        _run(["evaluate", "--truth", str(gt), "--trajectories", str(perfect), "--out", str(out)])
+        == 0
+    )
+    rep = json.loads(out.read_text())
+    assert rep["total"]["count_accuracy"] == 1.0
+    assert rep["total"]["time_accuracy"] in (None, 1.0)
+    assert rep["total"]["position_error_median_px"] == 0.0
+    assert "TOTAL" in capsys.readouterr().out
+    # dropping a vehicle lowers the count accuracy; truth.csv as GT works too
+    gone = rows[0]["vehicle_id"]
+    missing = tmp_path / "missing.csv"
+    _write_traj(missing, rows, drop={gone})
+    assert (
+        _run(
+            [
+                "evaluate",
+                "--truth",
+                str(gt / "truth.csv"),
+                "--trajectories",
+                str(missing),
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    )
+    rep = json.loads(out.read_text())
+    assert rep["total"]["detected_count"] == rep["total"]["truth_count"] - 1
+
+
+def test_evaluate_cli_bad_input(
+    gt: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    bad = tmp_path / "bad.csv"
+    bad.write_text("track_id,frame\n1,2\n")
+    assert _run(["evaluate", "--truth", str(gt), "--trajectories", str(bad)]) == 2
+    assert "lacks column" in capsys.readouterr().err
+    assert _run(["evaluate", "--truth", str(tmp_path), "--trajectories", str(bad)]) == 2
+    assert _run(["evaluate", "--truth", str(gt), "--trajectories", str(tmp_path / "nope.csv")]) == 2
+
+
+def test_synth_cli_bad_size() -> None:
+    with pytest.raises(SystemExit) as exc:
+        _parser().parse_args(["synth", "/tmp/x", "--size", "641x360"])
+    assert exc.value.code == 2
+    assert (
+        _run(
+            ["synth", "/dev/null/x", "--seconds", "1", "--size", "320x180", "--no-video", "--quiet"]
+        )
+        == 2
+    )
