@@ -1,0 +1,142 @@
+"""``simt process`` end to end on a tiny generated H.264 clip."""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+from fractions import Fraction
+from pathlib import Path
+from typing import Any
+
+import av
+import numpy as np
+import pytest
+
+from jobs.process import process_video
+from pipeline.scanline import parse_scanlines
+from simt.commands import process as process_cmd
+
+
+def write_video(path: Path, frames: np.ndarray, fps: int = 30) -> None:
+    """Encode grey frames, shape (n, h, w) uint8, as H.264 yuv420p."""
+    n, h, w = frames.shape
+    with av.open(str(path), mode="w") as out:
+        st: Any = out.add_stream("libx264", rate=fps)
+        st.width, st.height, st.pix_fmt = w, h, "yuv420p"
+        st.options = {"crf": "12", "preset": "ultrafast"}
+        st.time_base = Fraction(1, fps)
+        for i in range(n):
+            vf = av.VideoFrame.from_ndarray(
+                np.repeat(frames[i][:, :, None], 3, axis=2), format="rgb24"
+            )
+            vf.pts = i
+            for pkt in st.encode(vf):
+                out.mux(pkt)
+        for pkt in st.encode():
+            out.mux(pkt)
+
+
+W, H, FPS, N = 192, 64, 30, 150
+#: (entry frame, speed px/frame, length px, grey)
+VEHICLES = [(5, 3.0, 22, 220), (45, 2.5, 18, 30), (95, 3.0, 26, 200)]
+SCANLINE = {"scanlines": [{"id": "EB", "points": [[4, 32], [187, 32]], "movement": "eastbound"}]}
+
+
+def _frames() -> np.ndarray:
+    rng = np.random.default_rng(0)
+    fr = np.clip(110 + rng.normal(0, 2, (N, H, W)), 0, 255).astype(np.uint8)
+    fr[:, :, 100:103] = 235  # a pole / marking across the lane: static noise
+    for t0, v, length, grey in VEHICLES:
+        for t in range(t0, N):
+            front = 4 + v * (t - t0)
+            a, b = int(front - length), int(front)
+            if b < 0 or a >= W:
+                continue
+            fr[t, 24:40, max(0, a) : min(W, b + 1)] = grey
+    return fr
+
+
+@pytest.fixture(scope="module")
+def clip(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path]:
+    d = tmp_path_factory.mktemp("clip")
+    v = d / "clip.mp4"
+    write_video(v, _frames(), fps=FPS)
+    s = d / "scanlines.json"
+    s.write_text(json.dumps(SCANLINE))
+    return v, s
+
+
+def _parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(prog="simt")
+    sub = ap.add_subparsers(dest="command", required=True)
+    process_cmd.register(sub)
+    return ap
+
+
+def test_process_video_finds_each_vehicle(clip: tuple[Path, Path]) -> None:
+    video, sl = clip
+    scan = parse_scanlines(json.loads(sl.read_text()), (W, H))
+    calls: list[tuple[float, str]] = []
+    pics: dict[str, np.ndarray] = {}
+    res = process_video(
+        video, scan, progress=lambda f, s: calls.append((f, s)), stmap_sink=pics.__setitem__
+    )
+    assert res.frames == N and res.fps == pytest.approx(FPS) and (res.width, res.height) == (W, H)
+    assert len(res.tracks) == len(VEHICLES)
+    starts = sorted(int(t.frame[0]) for t in res.tracks)
+    for (t0, *_), s0 in zip(VEHICLES, starts, strict=True):
+        assert abs(s0 - t0) <= 3  # front at the entry within 0.1 s
+    for t in res.tracks:
+        assert np.all(np.diff(t.s_px) >= 0)
+        assert np.all(np.diff(t.frame) == 1)
+        assert np.allclose(t.v, 32) and t.u.min() >= 4 and t.u.max() <= 187
+        np.testing.assert_allclose(t.time_s, t.frame / FPS)
+        assert len(t.track_id) == 32
+    # front position: vehicle 0 at frame 30 is at 4 + 3 * 25 = 79 px from the image edge
+    first = min(res.tracks, key=lambda t: t.frame[0])
+    k = int(np.flatnonzero(first.frame == 30)[0])
+    assert abs(first.s_px[k] - 75.0) <= 4
+    assert calls[0][1] == "decode" and calls[-1] == (1.0, "done")
+    assert {"decode", "extract", "done"} <= {s for _, s in calls}
+    assert pics["EB"].ndim == 3 and pics["EB"].shape[0] == scan[0].length
+
+
+def test_cli_writes_outputs(clip: tuple[Path, Path], tmp_path: Path) -> None:
+    video, sl = clip
+    out = tmp_path / "out"
+    args = _parser().parse_args(["process", str(video), "--scanlines", str(sl), "--out", str(out)])
+    assert args.handler(args) == 0
+    rows = list(csv.DictReader((out / "trajectories.csv").open()))
+    assert {"track_id", "scanline_id", "frame", "time_s", "s_px", "u", "v"} <= set(rows[0])
+    assert len({r["track_id"] for r in rows}) == len(VEHICLES)
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["frames"] == N and summary["fps"] == pytest.approx(FPS)
+    assert summary["scanlines"][0]["vehicle_count"] == len(VEHICLES)
+    assert summary["processing_s"] > 0
+    assert (out / "stmaps" / "EB.png").stat().st_size > 100
+
+
+@pytest.mark.parametrize("case", ["missing", "garbage", "bad_scanlines", "outside"])
+def test_cli_bad_input_exit_code(
+    case: str, clip: tuple[Path, Path], tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    video, sl = clip
+    if case == "missing":
+        video = tmp_path / "none.mp4"
+    elif case == "garbage":
+        video = tmp_path / "g.mp4"
+        video.write_bytes(b"\x00garbage" * 50)
+    elif case == "bad_scanlines":
+        sl = tmp_path / "s.json"
+        sl.write_text("{not json")
+    else:
+        sl = tmp_path / "s.json"
+        sl.write_text(json.dumps({"scanlines": [{"id": "x", "points": [[0, 0], [500, 10]]}]}))
+    args = _parser().parse_args(
+        ["process", str(video), "--scanlines", str(sl), "--out", str(tmp_path / "o")]
+    )
+    assert args.handler(args) != 0
+    err = capsys.readouterr().err
+    assert "simt process:" in err and "Traceback" not in err
+    assert not (tmp_path / "o" / "trajectories.csv").exists()

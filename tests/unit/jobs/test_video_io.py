@@ -1,0 +1,101 @@
+"""The fast luma reader: exact pixels, frame counts and clear errors."""
+
+from __future__ import annotations
+
+from fractions import Fraction
+from pathlib import Path
+from typing import Any
+
+import av
+import numpy as np
+import pytest
+
+from jobs.video_io import VideoReader, probe
+from pipeline.errors import SimtError, VideoError
+
+
+def write_video(path: Path, frames: np.ndarray, fps: int = 30, codec: str = "libx264") -> None:
+    """Encode grey frames, shape (n, h, w) uint8, as yuv420p."""
+    n, h, w = frames.shape
+    with av.open(str(path), mode="w") as out:
+        st: Any = out.add_stream(codec, rate=fps)
+        st.width, st.height, st.pix_fmt = w, h, "yuv420p"
+        if codec == "libx264":
+            st.options = {"crf": "10", "preset": "ultrafast"}
+        st.time_base = Fraction(1, fps)
+        for i in range(n):
+            rgb = np.repeat(frames[i][:, :, None], 3, axis=2)
+            vf = av.VideoFrame.from_ndarray(rgb, format="rgb24")
+            vf.pts = i
+            for pkt in st.encode(vf):
+                out.mux(pkt)
+        for pkt in st.encode():
+            out.mux(pkt)
+
+
+@pytest.fixture(scope="module")
+def ramp_video(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    n, h, w = 40, 64, 96
+    fr = np.zeros((n, h, w), np.uint8)
+    for i in range(n):
+        fr[i] = 40 + 4 * i  # uniform frames of increasing grey
+        fr[i, 10:20, 60:80] = 230
+    p = tmp_path_factory.mktemp("v") / "ramp.mp4"
+    write_video(p, fr)
+    return p
+
+
+def test_reads_every_frame_and_samples_luma(ramp_video: Path) -> None:
+    uv = np.array([[5, 5], [70, 15], [90, 60]])
+    with VideoReader(ramp_video) as r:
+        assert (r.width, r.height) == (96, 64)
+        assert r.fps == pytest.approx(30.0)
+        assert r.expected_frames == 40
+        got = np.stack(list(r.iter_samples(uv)))
+        assert r.frames_read == 40
+    assert got.shape == (40, 3) and got.dtype == np.uint8
+    # BT.601 limited range luma of grey g: 16 + 219 * g / 255
+    expect = 16 + 219 * (40 + 4 * np.arange(40)) / 255
+    assert np.abs(got[:, 0] - expect).max() <= 3
+    assert np.abs(got[:, 2] - expect).max() <= 3
+    assert np.all(got[:, 1] > 200)
+
+
+def test_iter_luma_matches_samples(ramp_video: Path) -> None:
+    with VideoReader(ramp_video) as r:
+        first = next(iter(r.iter_luma()))
+        assert first.shape == (64, 96)
+    with VideoReader(ramp_video) as r:
+        s = next(iter(r.iter_samples(np.array([[70, 15], [3, 3]]))))
+    assert s.tolist() == [int(first[15, 70]), int(first[3, 3])]
+
+
+def test_probe(ramp_video: Path) -> None:
+    info = probe(ramp_video)
+    assert info["codec"] == "h264" and info["expected_frames"] == 40
+
+
+def test_missing_empty_and_garbage_files(tmp_path: Path) -> None:
+    with pytest.raises(VideoError, match="not found"):
+        VideoReader(tmp_path / "nope.mp4")
+    (tmp_path / "empty.mp4").write_bytes(b"")
+    with pytest.raises(VideoError, match="empty"):
+        VideoReader(tmp_path / "empty.mp4")
+    (tmp_path / "junk.mp4").write_bytes(b"this is not a video at all" * 100)
+    with pytest.raises(SimtError):
+        VideoReader(tmp_path / "junk.mp4")
+
+
+def test_truncated_video_is_an_error(ramp_video: Path, tmp_path: Path) -> None:
+    data = ramp_video.read_bytes()
+    cut = tmp_path / "cut.mp4"
+    cut.write_bytes(data[: len(data) // 2])
+    with pytest.raises(VideoError):
+        with VideoReader(cut) as r:
+            for _ in r.iter_samples(np.array([[1, 1]])):
+                pass
+
+
+def test_pixels_outside_frame_rejected(ramp_video: Path) -> None:
+    with VideoReader(ramp_video) as r, pytest.raises(VideoError, match="outside"):
+        next(iter(r.iter_samples(np.array([[96, 0]]))))

@@ -1,0 +1,229 @@
+"""File-level orchestration: one video + scanlines (+ calibration) → trajectories.
+
+:func:`process_video` is the single entry point used by both the ``simt process`` CLI and the
+Celery task. It decodes the video once (luma only, :mod:`jobs.video_io`), feeds the scanline
+engine window by window, optionally georeferences each track and hands the STmap pictures to a
+sink.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+import uuid
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from jobs.video_io import VideoReader
+from pipeline.config import EngineParams
+from pipeline.engine import EngineTrack, ScanlineEngine
+from pipeline.errors import CalibrationError, ScanlineError, SimtError
+from pipeline.scanline import Scanline
+
+log = logging.getLogger(__name__)
+
+F64 = npt.NDArray[np.float64]
+I64 = npt.NDArray[np.int64]
+
+ProgressFn = Callable[[float, str], None]
+StmapSink = Callable[[str, np.ndarray], None]
+
+
+@dataclass
+class TrackResult:
+    """One vehicle along one scanline (see docs/contracts.md).
+
+    Attributes
+    ----------
+    track_id : str
+        Random ``uuid4().hex``.
+    scanline_id : str
+    frame : ndarray of int64, shape (N,)
+    time_s : ndarray of float64, shape (N,)
+    s_px, u, v : ndarray of float64, shape (N,)
+    rear_s_px : ndarray of float64, shape (N,), optional
+    world : dict of str to ndarray, optional
+        ``x, y, z, lon, lat, speed_mps, accel_mps2`` when calibrated.
+    """
+
+    track_id: str
+    scanline_id: str
+    frame: I64
+    time_s: F64
+    s_px: F64
+    u: F64
+    v: F64
+    rear_s_px: F64 | None = None
+    world: dict[str, F64] | None = None
+
+
+@dataclass
+class ProcessResult:
+    """Result of :func:`process_video`."""
+
+    fps: float
+    frames: int
+    width: int
+    height: int
+    processing_s: float
+    tracks: list[TrackResult]
+    #: scanline id → share of strand motion from the first point towards the last (-1..1)
+    direction: dict[str, float | None] = field(default_factory=dict)
+
+
+def _count(tracks: list[TrackResult], scanlines: list[Scanline]) -> dict[str, int]:
+    c = {s.id: 0 for s in scanlines}
+    for t in tracks:
+        c[t.scanline_id] = c.get(t.scanline_id, 0) + 1
+    return c
+
+
+def vehicle_counts(result: ProcessResult, scanlines: list[Scanline]) -> dict[str, int]:
+    """Vehicles per scanline id (every scanline listed, 0 when none)."""
+    return _count(result.tracks, scanlines)
+
+
+def process_video(
+    path: Path,
+    scanlines: list[Scanline],
+    *,
+    calibration: dict[str, Any] | None = None,
+    params: EngineParams | None = None,
+    progress: ProgressFn | None = None,
+    stmap_sink: StmapSink | None = None,
+) -> ProcessResult:
+    """Extract vehicle trajectories along scanlines from a video file.
+
+    Parameters
+    ----------
+    path : Path
+        Video file (anything FFmpeg decodes).
+    scanlines : list of Scanline
+        Full-frame pixel coordinates; validated against the frame size.
+    calibration : dict, optional
+        CALIB.json content; when given each track gets ``world`` columns from
+        ``pipeline.georef.georeference_track``.
+    params : EngineParams, optional
+    progress : callable (fraction, stage), optional
+        Called at least once per time window; stages ``decode``, ``extract``,
+        ``georeference``, ``done``.
+    stmap_sink : callable (scanline id, BGR ndarray (L, W, 3)), optional
+        Receives each STmap picture with the trajectories drawn.
+
+    Returns
+    -------
+    ProcessResult
+
+    Raises
+    ------
+    VideoError
+        Unreadable, truncated or empty video.
+    ScanlineError
+        Scanlines missing or outside the frame.
+    CalibrationError
+        Calibration rejected by the georeferencing.
+    """
+    t0 = time.perf_counter()
+    if not scanlines:
+        raise ScanlineError("at least one scanline is needed")
+    if calibration is not None:
+        _check_calibration(calibration)
+
+    def report(frac: float, stage: str) -> None:
+        if progress is not None:
+            progress(float(min(max(frac, 0.0), 1.0)), stage)
+
+    with VideoReader(path) as reader:
+        fps = reader.fps
+        engine = ScanlineEngine(scanlines, fps, (reader.width, reader.height), params)
+        expected = max(reader.expected_frames, 1)
+        report(0.0, "decode")
+        step = max(1, round(fps))  # progress about once per second of video
+        for n, samples in enumerate(reader.iter_samples(engine.pixel_uv), start=1):
+            analysed = engine.push(samples)
+            if analysed or n % step == 0:
+                report(0.9 * min(n / expected, 1.0), "decode")
+        frames = reader.frames_read
+        width, height = reader.width, reader.height
+    report(0.9, "extract")
+    etracks = engine.finish()
+    direction = engine.direction_scores()
+    for sid, score in direction.items():
+        if score is not None and score < 0:
+            log.warning(
+                "scanline %s: strands move from its last point towards its first; "
+                "is it drawn against the traffic? (first point = where traffic enters)",
+                sid,
+            )
+    tracks = [_to_result(t, fps) for t in etracks]
+    if calibration is not None:
+        report(0.93, "georeference")
+        _georeference(tracks, calibration)
+    if stmap_sink is not None:
+        from pipeline.render import render_stmap
+
+        by_id: dict[str, list[EngineTrack]] = {}
+        for t in etracks:
+            by_id.setdefault(t.scanline_id, []).append(t)
+        for sid, (img, stride) in engine.pictures().items():
+            stmap_sink(sid, render_stmap(img, stride, by_id.get(sid, [])))
+    report(1.0, "done")
+    return ProcessResult(
+        fps=fps,
+        frames=frames,
+        width=width,
+        height=height,
+        processing_s=time.perf_counter() - t0,
+        tracks=tracks,
+        direction=direction,
+    )
+
+
+def _to_result(t: EngineTrack, fps: float) -> TrackResult:
+    return TrackResult(
+        track_id=uuid.uuid4().hex,
+        scanline_id=t.scanline_id,
+        frame=t.frames.astype(np.int64),
+        time_s=t.frames.astype(np.float64) / fps,
+        s_px=t.s_px,
+        u=t.u,
+        v=t.v,
+        rear_s_px=t.rear_s_px,
+        world=None,
+    )
+
+
+def _check_calibration(calibration: dict[str, Any]) -> None:
+    """Fail before decoding when the calibration cannot be parsed."""
+    try:
+        from pipeline.calibration.model import (  # type: ignore[import-not-found,unused-ignore]
+            Calibration,
+        )
+    except ImportError:  # pragma: no cover - the calibration module is another part
+        return
+    try:
+        Calibration.from_json(calibration)
+    except SimtError:
+        raise
+    except (KeyError, ValueError, TypeError) as exc:
+        raise CalibrationError(f"calibration cannot be used: {exc}") from exc
+
+
+def _georeference(tracks: list[TrackResult], calibration: dict[str, Any]) -> None:
+    try:
+        from pipeline import georef  # type: ignore[attr-defined,unused-ignore]
+    except ImportError as exc:  # pragma: no cover - depends on another module being present
+        raise CalibrationError(f"georeferencing is not available: {exc}") from exc
+    for t in tracks:
+        try:
+            w = georef.georeference_track(calibration, t.time_s, t.u, t.v)
+        except SimtError:
+            raise
+        except (KeyError, ValueError, TypeError) as exc:
+            raise CalibrationError(f"calibration cannot be used: {exc}") from exc
+        t.world = {k: np.asarray(val, dtype=np.float64) for k, val in w.items()}

@@ -1,0 +1,232 @@
+"""Fast video reading for the scanline engine (PyAV).
+
+Only the luma (Y) plane is touched: for every decoded frame the scanline pixels are gathered
+from a numpy view of the decoder's Y buffer, so no frame is ever converted to BGR. Decoding runs
+with ``thread_type="AUTO"`` (frame + slice threads), which on H.264 reaches the speed of
+``ffmpeg -f null``.
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Iterator
+from fractions import Fraction
+from pathlib import Path
+from types import TracebackType
+from typing import Any
+
+import av
+import numpy as np
+import numpy.typing as npt
+
+from pipeline.errors import VideoError
+
+log = logging.getLogger(__name__)
+
+#: pixel formats whose plane 0 is 8-bit luma that can be read directly
+_LUMA8_FORMATS = {
+    "yuv420p",
+    "yuvj420p",
+    "yuv422p",
+    "yuvj422p",
+    "yuv444p",
+    "yuvj444p",
+    "yuv440p",
+    "yuvj440p",
+    "yuv411p",
+    "yuv410p",
+    "nv12",
+    "nv21",
+    "nv16",
+    "gray",
+}
+
+#: a stream that ends before this fraction of its announced frames is reported truncated
+TRUNCATION_FRACTION = 0.9
+
+
+class VideoReader:
+    """Open a video file and stream scanline samples of its luma plane.
+
+    Parameters
+    ----------
+    path : Path
+        Video file.
+
+    Attributes
+    ----------
+    fps : float
+        Average frame rate (frames per second).
+    width, height : int
+        Frame size in pixels.
+    expected_frames : int
+        Number of frames announced by the container (0 when unknown).
+    frames_read : int
+        Frames decoded so far.
+
+    Raises
+    ------
+    VideoError
+        If the file is missing, cannot be opened or has no decodable video stream.
+    """
+
+    def __init__(self, path: Path | str) -> None:
+        self.path = Path(path)
+        if not self.path.is_file():
+            raise VideoError(f"video file not found: {self.path}")
+        if self.path.stat().st_size == 0:
+            raise VideoError(f"video file is empty: {self.path}")
+        try:
+            self._container: Any = av.open(str(self.path), mode="r")
+        except (av.error.FFmpegError, OSError, ValueError) as exc:
+            raise VideoError(f"cannot open video {self.path.name}: {exc}") from exc
+        if not self._container.streams.video:
+            self._container.close()
+            raise VideoError(f"no video stream in {self.path.name}")
+        st = self._container.streams.video[0]
+        st.thread_type = "AUTO"
+        self._stream = st
+        cc = st.codec_context
+        self.width = int(cc.width or st.width or 0)
+        self.height = int(cc.height or st.height or 0)
+        if self.width <= 0 or self.height <= 0:
+            self._container.close()
+            raise VideoError(f"video {self.path.name} has no frame size (corrupt header?)")
+        rate = st.average_rate or st.guessed_rate or st.base_rate
+        self.fps = float(rate) if rate else 0.0
+        if not np.isfinite(self.fps) or self.fps <= 0:
+            self.fps = 30.0
+            log.warning("video %s has no frame rate; assuming 30 fps", self.path.name)
+        n = int(st.frames or 0)
+        if n <= 0:
+            dur: float | None = None
+            if st.duration is not None and st.time_base is not None:
+                dur = float(st.duration * Fraction(st.time_base))
+            elif self._container.duration:
+                dur = float(self._container.duration) / 1e6
+            n = round(dur * self.fps) if dur else 0
+        self.expected_frames = max(n, 0)
+        self.codec = str(cc.name)
+        self.frames_read = 0
+
+    # -- context manager -------------------------------------------------------------------
+    def __enter__(self) -> VideoReader:
+        return self
+
+    def __exit__(
+        self,
+        exc_type: type[BaseException] | None,
+        exc: BaseException | None,
+        tb: TracebackType | None,
+    ) -> None:
+        self.close()
+
+    def close(self) -> None:
+        """Release the demuxer and decoder."""
+        try:
+            self._container.close()
+        except Exception:  # pragma: no cover - closing twice or after an error
+            pass
+
+    # -- decoding ----------------------------------------------------------------------------
+    def _frames(self) -> Iterator[Any]:
+        try:
+            yield from self._container.decode(self._stream)
+        except av.error.FFmpegError as exc:
+            if self.frames_read == 0:
+                raise VideoError(f"cannot decode video {self.path.name}: {exc}") from exc
+            raise VideoError(
+                f"video {self.path.name} is truncated or corrupt after frame "
+                f"{self.frames_read}: {exc}"
+            ) from exc
+
+    def _check_end(self) -> None:
+        if self.frames_read == 0:
+            raise VideoError(f"video {self.path.name} contains no decodable frames")
+        exp = self.expected_frames
+        if exp > 10 and self.frames_read < TRUNCATION_FRACTION * exp:
+            raise VideoError(
+                f"video {self.path.name} is truncated: decoded {self.frames_read} of "
+                f"{exp} announced frames"
+            )
+
+    def iter_samples(self, uv: npt.NDArray[np.integer[Any]]) -> Iterator[npt.NDArray[np.uint8]]:
+        """Decode every frame once and yield the luma values at the given pixels.
+
+        Parameters
+        ----------
+        uv : ndarray of int, shape (P, 2)
+            ``(u, v)`` pixel coordinates (all scanlines concatenated).
+
+        Yields
+        ------
+        ndarray of uint8, shape (P,)
+            Luma of the pixels in frame order. The array is freshly allocated per frame.
+
+        Raises
+        ------
+        VideoError
+            Decoding error, no frame at all, or fewer frames than announced (truncated).
+        """
+        uv = np.asarray(uv, dtype=np.int64)
+        if uv.ndim != 2 or uv.shape[1] != 2:
+            raise ValueError("uv must have shape (P, 2)")
+        if uv.size and (
+            uv[:, 0].min() < 0
+            or uv[:, 1].min() < 0
+            or uv[:, 0].max() >= self.width
+            or uv[:, 1].max() >= self.height
+        ):
+            raise VideoError(f"scanline pixels fall outside the {self.width}x{self.height} frame")
+        u = uv[:, 0]
+        v = uv[:, 1]
+        flat: npt.NDArray[np.int64] | None = None
+        line = -1
+        for frame in self._frames():
+            fmt = frame.format.name
+            if fmt not in _LUMA8_FORMATS:
+                frame = frame.reformat(format="gray")
+            plane = frame.planes[0]
+            if plane.line_size != line:
+                line = int(plane.line_size)
+                flat = v * line + u
+            buf = np.frombuffer(plane, dtype=np.uint8)
+            assert flat is not None
+            self.frames_read += 1
+            yield buf[flat]
+        self._check_end()
+
+    def iter_luma(self) -> Iterator[npt.NDArray[np.uint8]]:
+        """Yield each frame's luma plane as a read-only view (valid until the next frame).
+
+        Yields
+        ------
+        ndarray of uint8, shape (height, width)
+        """
+        for frame in self._frames():
+            if frame.format.name not in _LUMA8_FORMATS:
+                frame = frame.reformat(format="gray")
+            plane = frame.planes[0]
+            buf = np.frombuffer(plane, dtype=np.uint8)
+            arr = buf[: plane.line_size * frame.height].reshape(frame.height, plane.line_size)
+            self.frames_read += 1
+            yield arr[:, : frame.width]
+        self._check_end()
+
+
+def probe(path: Path | str) -> dict[str, Any]:
+    """Basic facts about a video without decoding it.
+
+    Returns
+    -------
+    dict
+        ``{"width", "height", "fps", "expected_frames", "codec"}``.
+    """
+    with VideoReader(path) as r:
+        return {
+            "width": r.width,
+            "height": r.height,
+            "fps": r.fps,
+            "expected_frames": r.expected_frames,
+            "codec": r.codec,
+        }

@@ -1,0 +1,124 @@
+"""Tunable parameters of the scanline trajectory engine.
+
+:class:`EngineParams` is a pydantic model with bounds on every field, so that values coming
+from the API or a JSON file are validated before any processing starts. This module must stay
+importable without OpenCV (the API imports it).
+"""
+
+from __future__ import annotations
+
+from pydantic import BaseModel, ConfigDict, Field, model_validator
+
+
+class EngineParams(BaseModel):
+    """Parameters of STmap generation, preprocessing, strand detection and tracking.
+
+    Times are given in seconds and converted to frames with the video's frame rate; pixel
+    quantities are STmap rows (one row = one scanline pixel).
+    """
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    # --- time windows -------------------------------------------------------------------
+    window_s: float = Field(120.0, ge=5.0, le=600.0, description="core length of a time window")
+
+    # --- Algorithm 1: static noise ------------------------------------------------------
+    canny_low: int = Field(40, ge=1, le=500)
+    canny_high: int = Field(110, ge=1, le=1000)
+    noise_threshold: float = Field(
+        0.75, gt=0.0, le=1.0, description="row edge density above which a row is static noise"
+    )
+    noise_horizon_s: float = Field(
+        120.0,
+        ge=0.0,
+        le=3600.0,
+        description="edge density is divided by at least this many seconds, so that a vehicle "
+        "stopped for a shorter time can never be judged static",
+    )
+    noise_knn: int = Field(2, ge=1, le=16, description="non-noise neighbour rows averaged")
+    noise_max_gap_rows: int = Field(
+        12, ge=1, le=10000, description="wider static blocks are not replaced"
+    )
+    noise_memory_s: float = Field(600.0, ge=10.0, le=36000.0, description="decay of row statistics")
+
+    # --- Algorithm 2: shadows -----------------------------------------------------------
+    shadow_enabled: bool = True
+    shadow_mean: float = Field(
+        255.0, ge=0.0, le=255.0, description="absolute cap of a shadow's 3x3 mean grey level"
+    )
+    shadow_mean_ratio: float = Field(
+        0.75, gt=0.0, le=1.0, description="shadow mean must also be below ratio * row background"
+    )
+    shadow_floor_ratio: float = Field(0.3, ge=0.0, lt=1.0)
+    shadow_variance: float = Field(12.0, ge=0.0, le=10000.0)
+    shadow_max_strand_frac: float = Field(
+        0.5, ge=0.0, le=1.0, description="a strand with more shadow pixels is a dark vehicle"
+    )
+
+    # --- Algorithm 3: histogram background ------------------------------------------------
+    bg_memory_s: float = Field(300.0, ge=5.0, le=36000.0, description="decay of row histograms")
+    bg_valley_frac: float = Field(0.08, gt=0.0, lt=1.0)
+    bg_min_halfwidth: int = Field(10, ge=1, le=128)
+    bg_max_halfwidth: int = Field(40, ge=1, le=255)
+    bg_spatial_vote: bool = Field(
+        False, description="prefer the row mode shared by neighbouring rows (long queues)"
+    )
+    bg_segment_cap_s: float = Field(
+        2.0,
+        ge=0.0,
+        le=600.0,
+        description="a constant stretch of a row counts at most this long in its histogram "
+        "(a waiting queue is one stretch); 0 disables",
+    )
+    bg_segment_jump: int = Field(12, ge=1, le=255, description="grey jump that cuts a stretch")
+    illumination_correction: bool = True
+
+    # --- equation (2): time differencing ------------------------------------------------
+    diff_dt: int = Field(2, ge=1, le=30)
+    diff_threshold: int = Field(10, ge=1, le=255)
+
+    # --- fusion and strand cleaning -----------------------------------------------------
+    close_rows: int = Field(9, ge=1, le=101, description="vertical closing of strands (rows)")
+    min_blob_area: int = Field(60, ge=0, le=100000)
+    crossing_max_s: float = Field(4.0, ge=0.0, le=30.0)
+    crossing_max_progress_px: float = Field(12.0, ge=0.0, le=1000.0)
+    crossing_max_rows_frac: float = Field(0.5, gt=0.0, le=1.0)
+
+    # --- tracking -----------------------------------------------------------------------
+    min_vehicle_px: int = Field(6, ge=1, le=500)
+    vmax_px_per_frame: float = Field(80.0, gt=0.0, le=500.0)
+    gate_back_px: float = Field(8.0, ge=0.0, le=200.0)
+    gate_fwd_px: float = Field(16.0, ge=0.0, le=200.0)
+    track_beta: float = Field(0.15, gt=0.0, le=1.0, description="velocity gain of the tracker")
+    max_gap_s: float = Field(1.0, ge=0.0, le=30.0, description="occlusion bridged while moving")
+    max_stop_s: float = Field(240.0, ge=0.0, le=3600.0, description="stop bridged when halted")
+    max_unseen_stop_s: float = Field(
+        10.0, ge=0.0, le=3600.0, description="a halted track without any strand under it ends"
+    )
+    birth_zone_frac: float = Field(0.35, gt=0.0, le=1.0)
+    start_birth_s: float = Field(1.0, ge=0.0, le=60.0)
+    confirm_frames: int = Field(5, ge=1, le=100)
+    min_track_progress_frac: float = Field(0.25, ge=0.0, le=1.0)
+    exit_margin_px: float = Field(3.0, ge=0.0, le=100.0)
+
+    # --- adjacent-lane de-duplication ---------------------------------------------------
+    dedup_enabled: bool = True
+    dedup_along_frac: float = Field(
+        0.04, gt=0.0, le=0.5, description="along-lane offset of locked fronts, of the diagonal"
+    )
+    dedup_lateral_frac: float = Field(
+        0.08, gt=0.0, le=0.5, description="max gap between the two scanlines, of the diagonal"
+    )
+    dedup_overlap: float = Field(0.8, gt=0.0, le=1.0)
+    dedup_strength_ratio: float = Field(1.0, gt=0.0, le=1.0)
+
+    # --- outputs ------------------------------------------------------------------------
+    stmap_max_cols: int = Field(8000, ge=100, le=100000, description="width cap of STmap PNGs")
+
+    @model_validator(mode="after")
+    def _check(self) -> EngineParams:
+        if self.canny_low >= self.canny_high:
+            raise ValueError("canny_low must be smaller than canny_high")
+        if self.bg_min_halfwidth > self.bg_max_halfwidth:
+            raise ValueError("bg_min_halfwidth must not exceed bg_max_halfwidth")
+        return self

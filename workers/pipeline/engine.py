@@ -1,0 +1,570 @@
+"""The scanline trajectory engine: a pure, stateful object fed with frames.
+
+Usage::
+
+    eng = ScanlineEngine(scanlines, fps=30.0, frame_size=(w, h))
+    for samples in reader.iter_samples(eng.pixel_uv):   # (P,) uint8 luma per frame
+        eng.push(samples)
+    tracks = eng.finish()
+
+``eng.pixel_uv`` holds the pixels of all scanlines concatenated, so a single decode pass
+builds every STmap. Frames are buffered in overlapping time windows
+(:class:`pipeline.stmap.WindowBuffer`); when a window is complete each scanline's STmap goes
+through preprocessing (:mod:`pipeline.preprocess`), strand detection (:mod:`pipeline.strands`)
+and the front-edge tracker (:mod:`pipeline.trajectory`). Memory is bounded by the window size,
+not by the video length. :meth:`ScanlineEngine.finish` de-duplicates vehicles that invade a
+scanline from an adjacent lane and maps trajectories back to pixels.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+import numpy.typing as npt
+
+from pipeline.config import EngineParams
+from pipeline.errors import ParamsError, ScanlineError
+from pipeline.preprocess import (
+    RowStats,
+    apply_offsets,
+    canny_both,
+    histogram_valleys,
+    illumination_offsets,
+    remove_shadows,
+    replace_rows,
+    row_histograms,
+    segment_weights,
+    static_noise_rows,
+)
+from pipeline.scanline import Scanline
+from pipeline.stmap import PictureAccumulator, Window, WindowBuffer
+from pipeline.strands import (
+    background_mask,
+    clean_blobs,
+    column_runs,
+    fine_strands,
+    fuse,
+    shadow_fringes,
+    time_difference,
+)
+from pipeline.trajectory import Tracker, keep_track, smooth_track
+
+F64 = npt.NDArray[np.float64]
+I64 = npt.NDArray[np.int64]
+U8 = npt.NDArray[np.uint8]
+
+
+@dataclass
+class EngineTrack:
+    """One vehicle trajectory along one scanline.
+
+    Attributes
+    ----------
+    scanline_id : str
+    frames : ndarray of int64, shape (N,)
+        Consecutive frame indices.
+    s_px : ndarray of float64, shape (N,)
+        Front distance from the scanline's first point (pixels), non-decreasing.
+    u, v : ndarray of float64, shape (N,)
+        Image position of the front.
+    rear_s_px : ndarray of float64, shape (N,)
+        Rear distance (NaN where unknown).
+    strength : float
+        Strand evidence (detected rows x frames).
+    exited : bool
+        The front reached the scanline's last point.
+    """
+
+    scanline_id: str
+    frames: I64
+    s_px: F64
+    u: F64
+    v: F64
+    rear_s_px: F64
+    strength: float
+    exited: bool
+    rows: F64 = field(repr=False)
+
+
+@dataclass
+class _Lane:
+    sl: Scanline
+    offset: int
+    length: int
+    arclen: F64
+    pix: I64
+    stats: RowStats
+    tracker: Tracker
+    picture: PictureAccumulator
+    prev_peak: I64 | None = None
+    crossings: int = 0
+    motion_fwd: float = 0.0
+    motion_abs: float = 0.0
+
+
+class ScanlineEngine:
+    """Stateful scanline engine (see module docstring).
+
+    Parameters
+    ----------
+    scanlines : sequence of Scanline
+    fps : float
+        Frame rate of the video.
+    frame_size : (w, h), optional
+        When given, every scanline pixel must lie inside the frame.
+    params : EngineParams, optional
+
+    Raises
+    ------
+    ScanlineError
+        No scanlines, duplicated ids or pixels outside the frame.
+    ParamsError
+        Non-positive frame rate.
+    """
+
+    def __init__(
+        self,
+        scanlines: Sequence[Scanline],
+        fps: float,
+        frame_size: tuple[int, int] | None = None,
+        params: EngineParams | None = None,
+    ) -> None:
+        if not scanlines:
+            raise ScanlineError("at least one scanline is needed")
+        ids = [s.id for s in scanlines]
+        if len(set(ids)) != len(ids):
+            raise ScanlineError("scanline ids must be unique")
+        if not (fps > 0 and math.isfinite(fps)):
+            raise ParamsError(f"frame rate must be positive, got {fps}")
+        self.params = params or EngineParams()
+        self.fps = float(fps)
+        self.frame_size = frame_size
+        p = self.params
+        lanes: list[_Lane] = []
+        off = 0
+        uv: list[I64] = []
+        for sl in scanlines:
+            pix = sl.pixels()
+            if frame_size is not None:
+                w, h = frame_size
+                if (
+                    pix[:, 0].min() < 0
+                    or pix[:, 1].min() < 0
+                    or pix[:, 0].max() >= w
+                    or pix[:, 1].max() >= h
+                ):
+                    raise ScanlineError(f"scanline {sl.id!r} leaves the {w}x{h} frame")
+            length = int(pix.shape[0])
+            lanes.append(
+                _Lane(
+                    sl=sl,
+                    offset=off,
+                    length=length,
+                    arclen=sl.arclength(),
+                    pix=pix,
+                    stats=RowStats(length),
+                    tracker=Tracker(length, fps, p),
+                    picture=PictureAccumulator(length, p.stmap_max_cols),
+                )
+            )
+            uv.append(pix)
+            off += length
+        self._lanes = lanes
+        self.pixel_uv: I64 = np.concatenate(uv, axis=0)
+        self.core = max(1, round(p.window_s * fps))
+        self.crossing_frames = round(p.crossing_max_s * fps)
+        self.margin = max(16, self.crossing_frames + 8)
+        self._buf = WindowBuffer(int(self.pixel_uv.shape[0]), self.core, self.margin)
+        self.windows = 0
+        #: worker threads for the last window (decoding is over by then)
+        self.threads = max(1, min(4, os.cpu_count() or 1))
+        self._finished = False
+        #: when True, the last window's intermediate images are kept per scanline (debugging)
+        self.keep_debug = False
+        self.debug: dict[str, dict[str, U8]] = {}
+
+    # ------------------------------------------------------------------------------------
+    @property
+    def frames(self) -> int:
+        """Frames pushed so far."""
+        return self._buf.frames
+
+    @property
+    def scanlines(self) -> list[Scanline]:
+        """The scanlines, in input order."""
+        return [ln.sl for ln in self._lanes]
+
+    def push(self, samples: U8) -> bool:
+        """Add one frame's samples, shape (P,) uint8. Returns True when a window was analysed."""
+        if self._finished:
+            raise RuntimeError("engine already finished")
+        win = self._buf.push(samples)
+        if win is None:
+            return False
+        self._process(win)
+        return True
+
+    def push_frame(self, luma: U8) -> bool:
+        """Add one luma frame, shape (h, w) uint8 (sampled at :attr:`pixel_uv`)."""
+        return self.push(luma[self.pixel_uv[:, 1], self.pixel_uv[:, 0]])
+
+    # ------------------------------------------------------------------------------------
+    def _process(self, win: Window) -> None:
+        p = self.params
+        fps = self.fps
+        n_core = win.core_end - win.core_start
+        core = slice(win.core_start - win.start, win.core_end - win.start)
+        decay_bg = math.exp(-n_core / (p.bg_memory_s * fps))
+        decay_noise = math.exp(-n_core / (p.noise_memory_s * fps))
+
+        def run(ln: _Lane) -> None:
+            self._process_lane(ln, win, core, n_core, decay_bg, decay_noise)
+
+        if win.last and len(self._lanes) > 1 and self.threads > 1:
+            # the decoder is done: use the idle cores (OpenCV/numpy release the GIL)
+            from concurrent.futures import ThreadPoolExecutor
+
+            with ThreadPoolExecutor(max_workers=self.threads) as ex:
+                list(ex.map(run, self._lanes))
+        else:
+            for ln in self._lanes:
+                run(ln)
+        self.windows += 1
+
+    def _process_lane(
+        self,
+        ln: _Lane,
+        win: Window,
+        core: slice,
+        n_core: int,
+        decay_bg: float,
+        decay_noise: float,
+    ) -> None:
+        p = self.params
+        fps = self.fps
+        g0 = win.stmap(ln.offset, ln.length)
+        ln.picture.add(g0[:, core], win.core_start)
+        g = g0
+        if p.illumination_correction:
+            level = ln.prev_peak
+            if level is None:
+                level = histogram_valleys(row_histograms(g, 4), p.bg_valley_frac, 1, 1)[0]
+            g = apply_offsets(g, illumination_offsets(g, level))
+        # Algorithm 1: static noise
+        edges, edges_d = canny_both(g, p.canny_low, p.canny_high)
+        noise = static_noise_rows(
+            edges_d, ln.stats, core, decay_noise, p.noise_threshold, p.noise_horizon_s * fps
+        )
+        if noise.any():
+            g = replace_rows(g, noise, p.noise_knn, p.noise_max_gap_rows)
+            edges[noise] = 0
+        # Algorithm 3: row histograms over a long horizon
+        gc = g[:, core]
+        wts = (
+            segment_weights(gc, p.bg_segment_jump, max(1, round(p.bg_segment_cap_s * fps)))
+            if p.bg_segment_cap_s > 0
+            else None
+        )
+        ln.stats.hist = ln.stats.hist * decay_bg + row_histograms(gc, 2, wts)
+        peak, t1, t2 = histogram_valleys(
+            ln.stats.hist,
+            p.bg_valley_frac,
+            p.bg_min_halfwidth,
+            p.bg_max_halfwidth,
+            prefer_consistent=p.bg_spatial_vote,
+        )
+        ln.prev_peak = peak
+        # Algorithm 2: shadows (dark, textureless pixels)
+        colour = ~background_mask(g, t1, t2)
+        motion = time_difference(g, p.diff_dt, p.diff_threshold)
+        mask = fuse(colour, motion, edges, p.close_rows)
+        if p.shadow_enabled:
+            mean_max = np.minimum(p.shadow_mean, p.shadow_mean_ratio * peak.astype(np.float64))
+            _, shadow = remove_shadows(g, peak, mean_max, p.shadow_variance, p.shadow_floor_ratio)
+            drop = shadow_fringes(mask, shadow, p.shadow_max_strand_frac)
+            if drop.any():
+                colour &= ~drop
+                motion &= ~drop
+                edges = np.where(drop, np.uint8(0), edges)
+                mask = fuse(colour, motion, edges, p.close_rows)
+        mask, rep = clean_blobs(
+            mask,
+            p.min_blob_area,
+            self.crossing_frames,
+            p.crossing_max_progress_px,
+            round(p.crossing_max_rows_frac * ln.length),
+            protect_left=not win.first,
+            protect_right=not win.last,
+        )
+        ln.crossings += rep.crossing
+        fwd, tot = motion_direction(g[:, core], mask[:, core])
+        ln.motion_fwd += fwd
+        ln.motion_abs += tot
+        if self.keep_debug:
+            self.debug[ln.sl.id] = {
+                "grey": g0,
+                "clean": g,
+                "colour": colour.astype(np.uint8) * 255,
+                "motion": motion.astype(np.uint8) * 255,
+                "edges": edges,
+                "mask": mask,
+            }
+        col, st, en = column_runs(mask[:, core], min_len=2)
+        fine_mask = fine_strands(colour[:, core], motion[:, core], mask[:, core])
+        fine = column_runs(fine_mask, min_len=p.min_vehicle_px)
+        ln.tracker.step_block(win.core_start, n_core, col, st, en, fine)
+
+    # ------------------------------------------------------------------------------------
+    def finish(self) -> list[EngineTrack]:
+        """Flush the last window and return every scanline's trajectories.
+
+        Returns
+        -------
+        list of EngineTrack
+            Sorted by scanline (input order) and start frame.
+        """
+        if not self._finished:
+            win = self._buf.finish()
+            if win is not None:
+                self._process(win)
+            self._finished = True
+        p = self.params
+        out: list[EngineTrack] = []
+        for ln in self._lanes:
+            raws = ln.tracker.finish()
+            for raw in raws:
+                if not keep_track(raw, ln.length, self.fps, p):
+                    continue
+                tj = smooth_track(raw, ln.length, self.fps)
+                idx = np.arange(ln.length, dtype=np.float64)
+                s = np.interp(tj.rows, idx, ln.arclen)
+                u = np.interp(tj.rows, idx, ln.pix[:, 0].astype(np.float64))
+                v = np.interp(tj.rows, idx, ln.pix[:, 1].astype(np.float64))
+                rear = np.full(tj.rows.shape, np.nan)
+                ok = np.isfinite(tj.rear_rows)
+                rear[ok] = np.interp(tj.rear_rows[ok], idx, ln.arclen)
+                out.append(
+                    EngineTrack(
+                        scanline_id=ln.sl.id,
+                        frames=tj.frames,
+                        s_px=s,
+                        u=u,
+                        v=v,
+                        rear_s_px=rear,
+                        strength=raw.strength,
+                        exited=raw.exited,
+                        rows=tj.rows,
+                    )
+                )
+        out = merge_duplicates(out, max(4.0, float(p.min_vehicle_px)), 0.8)
+        if p.dedup_enabled and len(self._lanes) > 1:
+            diag = self._diagonal()
+            out = deduplicate(
+                out,
+                {ln.sl.id: np.asarray(ln.sl.points, dtype=np.float64) for ln in self._lanes},
+                p.dedup_along_frac * diag,
+                p.dedup_lateral_frac * diag,
+                p.dedup_overlap,
+                p.dedup_strength_ratio,
+            )
+        order = {ln.sl.id: i for i, ln in enumerate(self._lanes)}
+        out.sort(key=lambda t: (order[t.scanline_id], int(t.frames[0])))
+        return out
+
+    def _diagonal(self) -> float:
+        if self.frame_size is not None:
+            w, h = self.frame_size
+        else:
+            w = int(self.pixel_uv[:, 0].max()) + 1
+            h = int(self.pixel_uv[:, 1].max()) + 1
+        return math.hypot(w, h)
+
+    def pictures(self) -> dict[str, tuple[U8, int]]:
+        """Time-subsampled STmaps for pictures.
+
+        Returns
+        -------
+        dict
+            scanline id → (grey image, shape (L, W), stride): column ``j`` is frame
+            ``j * stride``.
+        """
+        return {ln.sl.id: (ln.picture.image(), ln.picture.stride) for ln in self._lanes}
+
+    def stats(self) -> dict[str, int]:
+        """Diagnostics: crossing blobs removed per scanline."""
+        return {ln.sl.id: ln.crossings for ln in self._lanes}
+
+    def direction_scores(self) -> dict[str, float | None]:
+        """How much of the strand motion goes from the first point towards the last.
+
+        Returns
+        -------
+        dict
+            scanline id → score in [-1, 1] (1: all strands move forward; negative: the
+            scanline is probably drawn against the traffic); None when nothing moved.
+        """
+        return {
+            ln.sl.id: (ln.motion_fwd / ln.motion_abs if ln.motion_abs > 0 else None)
+            for ln in self._lanes
+        }
+
+
+def motion_direction(g: U8, mask: U8) -> tuple[float, float]:
+    """Oriented energy of strand edges: forward part and total.
+
+    For a strand moving forward, ``I(r, t) = f(r - v t)`` with ``v > 0``, so
+    ``dI/dt * dI/dr = -v f'^2 < 0``; backward motion gives a positive product.
+
+    Parameters
+    ----------
+    g : ndarray of uint8, shape (L, T)
+    mask : ndarray of uint8, shape (L, T)
+        Strand pixels (only they count).
+
+    Returns
+    -------
+    forward, total : float
+        ``sum(-min(gt*gr, 0)) - sum(max(gt*gr, 0))`` over strand pixels and ``sum(|gt*gr|)``.
+    """
+    import cv2
+
+    g = np.ascontiguousarray(g[::2, ::2])  # a quarter of the pixels is plenty
+    mask = mask[::2, ::2]
+    if g.shape[1] < 3 or not mask.any():
+        return 0.0, 0.0
+    gt = cv2.Sobel(g, cv2.CV_32F, 1, 0, ksize=3)
+    gr = cv2.Sobel(g, cv2.CV_32F, 0, 1, ksize=3)
+    prod = (gt * gr)[mask > 0]
+    return float(-prod.sum()), float(np.abs(prod).sum())
+
+
+def merge_duplicates(
+    tracks: list[EngineTrack], max_rows: float, overlap: float
+) -> list[EngineTrack]:
+    """Drop the weaker of two tracks of the same scanline that follow the same strand.
+
+    Parameters
+    ----------
+    tracks : list of EngineTrack
+    max_rows : float
+        Fronts closer than this (STmap rows) are the same vehicle...
+    overlap : float
+        ...when they are that close over this fraction of the shorter track.
+
+    Returns
+    -------
+    list of EngineTrack
+    """
+    by: dict[str, list[int]] = {}
+    for k, t in enumerate(tracks):
+        by.setdefault(t.scanline_id, []).append(k)
+    drop = np.zeros(len(tracks), dtype=bool)
+    for idx in by.values():
+        idx.sort(key=lambda k: int(tracks[k].frames[0]))
+        for ii, i in enumerate(idx):
+            ti = tracks[i]
+            for j in idx[ii + 1 :]:
+                tj = tracks[j]
+                if tj.frames[0] > ti.frames[-1]:
+                    break
+                if drop[i] or drop[j]:
+                    continue
+                a = max(int(ti.frames[0]), int(tj.frames[0]))
+                b = min(int(ti.frames[-1]), int(tj.frames[-1]))
+                shorter = min(len(ti.frames), len(tj.frames))
+                if b - a + 1 < overlap * shorter:
+                    continue
+                ri = ti.rows[a - int(ti.frames[0]) : b - int(ti.frames[0]) + 1]
+                rj = tj.rows[a - int(tj.frames[0]) : b - int(tj.frames[0]) + 1]
+                if float(np.mean(np.abs(ri - rj) <= max_rows)) * (b - a + 1) >= overlap * shorter:
+                    drop[i if ti.strength < tj.strength else j] = True
+    return [t for k, t in enumerate(tracks) if not drop[k]]
+
+
+def _polyline_distance(pts: F64, poly: F64) -> F64:
+    """Distance of points, shape (n, 2), to a polyline, shape (m, 2); returns shape (n,)."""
+    a = poly[:-1][None, :, :]
+    b = poly[1:][None, :, :]
+    p = pts[:, None, :]
+    ab = b - a
+    den = np.maximum((ab * ab).sum(axis=2), 1e-12)
+    t = np.clip(((p - a) * ab).sum(axis=2) / den, 0.0, 1.0)
+    q = a + t[:, :, None] * ab
+    return np.asarray(np.sqrt(((p - q) ** 2).sum(axis=2)).min(axis=1), dtype=np.float64)
+
+
+def deduplicate(
+    tracks: list[EngineTrack],
+    polylines: dict[str, F64],
+    along_px: float,
+    lateral_px: float,
+    overlap: float,
+    ratio: float,
+) -> list[EngineTrack]:
+    """Drop tracks that are another scanline's vehicle invading this scanline.
+
+    A vehicle that covers part of the neighbouring lane draws a strand on that lane's STmap
+    too, locked to its own: at every moving frame both fronts sit side by side — the image
+    offset between them is the lateral gap between the scanlines (at most ``lateral_px``)
+    and the offset *along* the lane is at most ``along_px``. Two tracks on different
+    scanlines locked like this for at least ``overlap`` of their common moving frames (and
+    sharing at least ``overlap`` of the shorter track) are one vehicle; the one with less
+    strand evidence is dropped when its strength is at most ``ratio`` times the other's.
+    Frames where both stand still are ignored: queues in parallel lanes wait side by side.
+
+    Parameters
+    ----------
+    tracks : list of EngineTrack
+    polylines : dict
+        Scanline id → turning points, shape (N, 2).
+    along_px, lateral_px : float
+    overlap : float
+    ratio : float
+
+    Returns
+    -------
+    list of EngineTrack
+    """
+    n = len(tracks)
+    if n < 2:
+        return tracks
+    f0 = np.array([int(t.frames[0]) for t in tracks])
+    f1 = np.array([int(t.frames[-1]) for t in tracks])
+    order = np.argsort(f0, kind="stable")
+    drop = np.zeros(n, dtype=bool)
+    for ii, i in enumerate(order):
+        for j in order[ii + 1 :]:
+            if f0[j] > f1[i]:
+                break
+            ti, tj = tracks[i], tracks[j]
+            if ti.scanline_id == tj.scanline_id or drop[i] or drop[j]:
+                continue
+            a = max(f0[i], f0[j])
+            b = min(f1[i], f1[j])
+            common = b - a + 1
+            shorter = min(f1[i] - f0[i] + 1, f1[j] - f0[j] + 1)
+            if common < 10 or common < overlap * shorter:
+                continue
+            si = slice(a - f0[i], b - f0[i] + 1)
+            sj = slice(a - f0[j], b - f0[j] + 1)
+            mi = np.abs(np.gradient(ti.s_px[si])) > 0.3 if common > 1 else np.zeros(common, bool)
+            mj = np.abs(np.gradient(tj.s_px[sj])) > 0.3 if common > 1 else np.zeros(common, bool)
+            moving = mi | mj
+            if moving.sum() < 10:
+                continue
+            pi = np.stack([ti.u[si], ti.v[si]], axis=1)[moving]
+            pj = np.stack([tj.u[sj], tj.v[sj]], axis=1)[moving]
+            d = np.hypot(*(pi - pj).T)
+            lat = _polyline_distance(pi, polylines[tj.scanline_id])
+            along = np.sqrt(np.maximum(d * d - lat * lat, 0.0))
+            locked = (lat <= lateral_px) & (along <= along_px)
+            if float(np.mean(locked)) < overlap:
+                continue
+            weak, strong = (i, j) if ti.strength < tj.strength else (j, i)
+            if tracks[weak].strength <= ratio * tracks[strong].strength:
+                drop[weak] = True
+    return [t for k, t in enumerate(tracks) if not drop[k]]

@@ -1,0 +1,368 @@
+"""STmap preprocessing: illumination, static noise (Algorithm 1), shadows (Algorithm 2) and
+the per-row histogram background model (Algorithm 3).
+
+Row statistics (histograms, edge densities) are carried across time windows in
+:class:`RowStats` with exponential forgetting, so a row is judged over a long horizon: a
+vehicle that waits 30–60 s in a queue is not mistaken for a lane marking.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import cv2
+import numpy as np
+import numpy.typing as npt
+
+U8 = npt.NDArray[np.uint8]
+F32 = npt.NDArray[np.float32]
+F64 = npt.NDArray[np.float64]
+B = npt.NDArray[np.bool_]
+I64 = npt.NDArray[np.int64]
+
+_KERNEL3 = np.ones((3, 3), dtype=np.uint8)
+
+
+@dataclass
+class RowStats:
+    """Long-horizon statistics of one scanline's rows.
+
+    Attributes
+    ----------
+    hist : ndarray of float64, shape (L, 256)
+        Decayed grey-level histogram per row.
+    edge_sum : ndarray of float64, shape (L,)
+        Decayed count of (dilated) Canny edge pixels per row.
+    edge_frames : float
+        Decayed number of frames that went into ``edge_sum``.
+    """
+
+    length: int
+    hist: F64 = field(init=False)
+    edge_sum: F64 = field(init=False)
+    edge_frames: float = 0.0
+
+    def __post_init__(self) -> None:
+        self.hist = np.zeros((self.length, 256), dtype=np.float64)
+        self.edge_sum = np.zeros(self.length, dtype=np.float64)
+
+
+def row_histograms(g: U8, step: int = 1, weights: F32 | None = None) -> F64:
+    """Grey-level histogram of every row.
+
+    Parameters
+    ----------
+    g : ndarray of uint8, shape (L, T)
+    step : int
+        Use every ``step``-th column only; counts are scaled back by ``step``.
+    weights : ndarray of float32, shape (L, T), optional
+        Per-pixel weights (see :func:`segment_weights`).
+
+    Returns
+    -------
+    ndarray of float64, shape (L, 256)
+    """
+    length = g.shape[0]
+    sub = g[:, ::step] if step > 1 else g
+    idx = (np.arange(length, dtype=np.int32)[:, None] * 256 + sub).ravel()
+    wts = None
+    if weights is not None:
+        wts = (weights[:, ::step] if step > 1 else weights).ravel()
+    h = np.asarray(
+        np.bincount(idx, weights=wts, minlength=length * 256).reshape(length, 256),
+        dtype=np.float64,
+    )
+    return h * step if step > 1 else h
+
+
+def segment_weights(g: U8, jump: int, cap: int) -> F32:
+    """Per-pixel weights that let each constant stretch of a row count at most ``cap`` frames.
+
+    A row's time series is cut where the grey level jumps by more than ``jump`` between
+    consecutive frames (a vehicle front or rear passing). A vehicle waiting 40 s at a red
+    light is then *one* long stretch, worth ``cap`` frames, while the pavement reappears in
+    many stretches between vehicles: the histogram mode stays on the pavement even when a
+    queue occupies a row most of the time.
+
+    Parameters
+    ----------
+    g : ndarray of uint8, shape (L, T)
+    jump : int
+    cap : int
+        Frames.
+
+    Returns
+    -------
+    ndarray of float32, shape (L, T)
+        ``min(1, cap / stretch length)``.
+    """
+    length, n = g.shape
+    if n == 0:
+        return np.ones(g.shape, np.float32)
+    cut = np.zeros(g.shape, dtype=np.int32)
+    cut[:, 1:] = np.abs(np.diff(g.astype(np.int16), axis=1)) > jump
+    seg = np.cumsum(cut, axis=1, dtype=np.int32)  # stretch number within the row
+    nseg = int(seg.max()) + 1
+    key = (np.arange(length, dtype=np.int64)[:, None] * nseg + seg).ravel()
+    seg_len = np.bincount(key, minlength=length * nseg).astype(np.float32)
+    w = np.minimum(1.0, cap / np.maximum(seg_len[key], 1.0)).astype(np.float32)
+    return w.reshape(g.shape)
+
+
+def smooth_levels(hist: F64, sigma: float) -> F64:
+    """Gaussian smoothing of row histograms along the grey levels (zero outside 0..255).
+
+    Parameters
+    ----------
+    hist : ndarray, shape (L, 256)
+    sigma : float
+        In grey levels.
+
+    Returns
+    -------
+    ndarray of float64, shape (L, 256)
+    """
+    radius = max(1, int(np.ceil(3 * sigma)))
+    h32 = np.ascontiguousarray(hist, dtype=np.float32)
+    out = cv2.GaussianBlur(
+        h32, (2 * radius + 1, 1), sigmaX=sigma, sigmaY=0, borderType=cv2.BORDER_CONSTANT
+    )
+    return np.asarray(out, dtype=np.float64)
+
+
+def histogram_valleys(
+    hist: F64,
+    valley_frac: float,
+    min_halfwidth: int,
+    max_halfwidth: int,
+    prefer_consistent: bool = False,
+    vote_rows: int = 60,
+) -> tuple[I64, I64, I64]:
+    """Algorithm 3: background peak and the valleys ``T1 < peak < T2`` of each row histogram.
+
+    The histogram is smoothed (σ = 2 grey levels); walking away from the background peak,
+    the valley is the first level where the density falls below ``valley_frac`` of the peak,
+    or a local minimum below half the peak. The band is clamped to
+    ``[min_halfwidth, max_halfwidth]``.
+
+    The background peak is one of the row's own modes. With ``prefer_consistent`` it is the
+    mode shared by the most rows within ``vote_rows`` of it, not simply the tallest: where a
+    queue waits much of the time, each row's tallest mode is the colour of the vehicle that
+    stopped on it, which changes every vehicle length, while the pavement is a mode of nearly
+    every row.
+
+    Parameters
+    ----------
+    hist : ndarray, shape (L, 256)
+
+    Returns
+    -------
+    peak, t1, t2 : ndarray of int64, shape (L,)
+        Pixels ``t1 <= g <= t2`` of row ``r`` are background.
+    """
+    h = smooth_levels(hist, 2.0)
+    n = h.shape[0]
+    rows = np.arange(n)
+    idx = np.arange(256, dtype=np.int64)[None, :]
+    peak = np.argmax(h, axis=1).astype(np.int64)
+    if prefer_consistent and n >= 3:
+        peak = _spatially_consistent_peak(h, peak, vote_rows)
+    pv = h[rows, peak]
+    low = h < (valley_frac * pv)[:, None]
+    half = h < (0.5 * pv)[:, None]
+    left_rise = np.zeros_like(low)
+    left_rise[:, 1:] = h[:, :-1] > h[:, 1:]
+    right_rise = np.zeros_like(low)
+    right_rise[:, :-1] = h[:, 1:] > h[:, :-1]
+    cond_l = (low | (half & left_rise)) & (idx < peak[:, None])
+    cond_r = (low | (half & right_rise)) & (idx > peak[:, None])
+    t1 = np.where(cond_l, idx, -1).max(axis=1)
+    t2 = np.where(cond_r, idx, 256).min(axis=1)
+    t1 = np.clip(t1, peak - max_halfwidth, peak - min_halfwidth)
+    t2 = np.clip(t2, peak + min_halfwidth, peak + max_halfwidth)
+    empty = pv <= 0
+    t1[empty] = -1
+    t2[empty] = 256
+    return peak, t1, t2
+
+
+def _spatially_consistent_peak(h: F64, peak: I64, vote_rows: int) -> I64:
+    """Pick, per row, the candidate mode most shared by neighbouring rows (see above)."""
+    from scipy.ndimage import gaussian_filter1d, maximum_filter1d, uniform_filter1d
+
+    n = h.shape[0]
+    hmax = h.max(axis=1, keepdims=True)
+    is_max = (h >= maximum_filter1d(h, 9, axis=1, mode="constant")) & (h >= 0.1 * hmax) & (h > 0)
+    spread = gaussian_filter1d(is_max.astype(np.float64), 8.0, axis=1, mode="constant")
+    votes = uniform_filter1d(spread, 2 * vote_rows + 1, axis=0, mode="nearest")
+    rows = np.arange(n)
+    strong = is_max & (h >= 0.25 * hmax)
+    alt = np.argmax(np.where(strong, votes, -1.0), axis=1).astype(np.int64)
+    v_alt = votes[rows, alt]
+    v_top = votes[rows, peak]
+    switch = strong[rows, alt] & (v_alt > 1.5 * v_top) & (np.abs(alt - peak) > 8)
+    return np.where(switch, alt, peak)
+
+
+def illumination_offsets(g: U8, level: I64, band: int = 25) -> F32:
+    """Global brightness change of each column relative to the row background levels.
+
+    Parameters
+    ----------
+    g : ndarray of uint8, shape (L, T)
+    level : ndarray of int, shape (L,)
+        Background grey level of each row (histogram peak).
+    band : int
+        Only pixels within ``band`` grey levels of their row background vote.
+
+    Returns
+    -------
+    ndarray of float32, shape (T,)
+        Mean deviation of the voting pixels per column (0 where too few pixels vote).
+    """
+    step = 4 if g.shape[0] >= 400 else 1  # every 4th row votes: plenty, and 4x less memory
+    d = g[::step].astype(np.float32) - level[::step].astype(np.float32)[:, None]
+    near = np.abs(d) <= band
+    cnt = near.sum(axis=0)
+    tot = np.where(near, d, 0.0).sum(axis=0)
+    off = np.where(cnt >= max(5, d.shape[0] // 10), tot / np.maximum(cnt, 1), 0.0)
+    return np.asarray(off, dtype=np.float32)
+
+
+def apply_offsets(g: U8, off: F32) -> U8:
+    """Subtract per-column offsets, shape (T,), from an STmap, shape (L, T); saturating."""
+    if not np.any(off):
+        return g
+    return np.clip(g.astype(np.float32) - off[None, :], 0, 255).astype(np.uint8)
+
+
+def canny_dilated(g: U8, low: int, high: int) -> U8:
+    """Canny edges of an STmap followed by a 3x3 dilation; shape (L, T), values 0/255."""
+    return np.asarray(cv2.dilate(cv2.Canny(g, low, high), _KERNEL3), dtype=np.uint8)
+
+
+def canny_both(g: U8, low: int, high: int) -> tuple[U8, U8]:
+    """Canny edges of an STmap, raw and 3x3-dilated (Algorithm 1); both shape (L, T)."""
+    e = np.asarray(cv2.Canny(g, low, high), dtype=np.uint8)
+    return e, np.asarray(cv2.dilate(e, _KERNEL3), dtype=np.uint8)
+
+
+def static_noise_rows(
+    edges: U8,
+    stats: RowStats,
+    cols: slice,
+    decay: float,
+    threshold: float,
+    min_frames: float,
+) -> B:
+    """Algorithm 1, detection part: rows whose edge density exceeds ``threshold``.
+
+    The density is accumulated over windows with forgetting factor ``decay`` and divided by
+    at least ``min_frames``, so only structures present for longer than
+    ``threshold * min_frames`` frames can be static.
+
+    Parameters
+    ----------
+    edges : ndarray of uint8, shape (L, T)
+        Dilated Canny edges (0/255).
+    stats : RowStats
+        Updated in place with the core columns ``cols``.
+    cols : slice
+        Core columns of this window (each frame counted once).
+
+    Returns
+    -------
+    ndarray of bool, shape (L,)
+    """
+    core = edges[:, cols]
+    stats.edge_sum = stats.edge_sum * decay + (core > 0).sum(axis=1)
+    stats.edge_frames = stats.edge_frames * decay + core.shape[1]
+    dens = stats.edge_sum / max(stats.edge_frames, min_frames, 1.0)
+    return np.asarray(dens > threshold)
+
+
+def replace_rows(g: U8, rows: B, k: int, max_dist: int = 1 << 30) -> U8:
+    """Algorithm 1, replacement part: each noise row ← mean of its ``k`` nearest non-noise rows.
+
+    Parameters
+    ----------
+    g : ndarray of uint8, shape (L, T)
+    rows : ndarray of bool, shape (L,)
+    k : int
+    max_dist : int
+        Noise rows farther than this from every non-noise row are left unchanged: a thin
+        marking is filled from its neighbours, a wide static block is not smeared over.
+
+    Returns
+    -------
+    ndarray of uint8, shape (L, T)
+        A copy with the noise rows replaced (``g`` itself when there are none).
+    """
+    noisy = np.flatnonzero(rows)
+    if noisy.size == 0:
+        return g
+    good = np.flatnonzero(~rows)
+    if good.size == 0:
+        return g
+    out = g.copy()
+    kk = min(k, good.size)
+    # nearest good rows of each noisy row
+    dist = np.abs(noisy[:, None] - good[None, :])
+    nearest = np.argsort(dist, axis=1, kind="stable")[:, :kk]
+    near_ok = np.take_along_axis(dist, nearest[:, :1], axis=1)[:, 0] <= max_dist
+    noisy, nearest = noisy[near_ok], nearest[near_ok]
+    if noisy.size == 0:
+        return g
+    src = good[nearest]  # (n_noisy, kk)
+    out[noisy] = np.rint(g[src].astype(np.float32).mean(axis=1)).astype(np.uint8)
+    return out
+
+
+def remove_shadows(
+    g: U8,
+    level: I64,
+    mean_max: F64 | float,
+    variance_max: float,
+    floor_ratio: float = 0.3,
+) -> tuple[U8, B]:
+    """Algorithm 2: pixels whose 3x3 neighbourhood is dark and textureless become background.
+
+    Parameters
+    ----------
+    g : ndarray of uint8, shape (L, T)
+    level : ndarray of int, shape (L,)
+        Row background grey level (the replacement value, the row's typical pavement).
+    mean_max : float or ndarray, shape (L,)
+        ``shadow_mean``: window mean must be below this (per row when an array).
+    variance_max : float
+        ``shadow_variance``: window variance must be below this.
+    floor_ratio : float
+        Window mean must stay above ``floor_ratio * level`` (very dark, uniform areas are
+        vehicles, not shadows).
+
+    Returns
+    -------
+    cleaned : ndarray of uint8, shape (L, T)
+    shadow : ndarray of bool, shape (L, T)
+    """
+    mm = np.asarray(mean_max, dtype=np.float32)
+    lvl = level.astype(np.float32)
+    cap = np.minimum(np.broadcast_to(mm, lvl.shape) if mm.ndim else mm, lvl)
+    cap_u8 = np.clip(np.ceil(cap), 0, 255).astype(np.uint8)[:, None]
+    cand = g < cap_u8  # a shadow pixel is itself darker than the cap
+    shadow = np.zeros(g.shape, dtype=bool)
+    if not cand.any():
+        return g, shadow
+    m = cv2.boxFilter(g, cv2.CV_32F, (3, 3), borderType=cv2.BORDER_REPLICATE)
+    m2 = cv2.sqrBoxFilter(g, cv2.CV_32F, (3, 3), borderType=cv2.BORDER_REPLICATE)
+    r_idx = np.nonzero(cand)[0]
+    mc = m[cand]
+    var = m2[cand] - mc * mc
+    capc = np.broadcast_to(cap[:, None], g.shape)[cand] if np.ndim(cap) else cap
+    shadow[cand] = (mc < capc) & (var < variance_max) & (mc > floor_ratio * lvl[r_idx])
+    if not shadow.any():
+        return g, shadow
+    out = g.copy()
+    rep = np.broadcast_to(np.clip(level, 0, 255).astype(np.uint8)[:, None], g.shape)
+    out[shadow] = rep[shadow]
+    return out, shadow

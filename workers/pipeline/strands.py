@@ -1,0 +1,276 @@
+"""Vehicle strand detection on a preprocessed STmap.
+
+Three features are fused (the seed's edge, colour and motion features):
+
+* colour: Algorithm 3 — pixels outside the row background band ``[T1, T2]``;
+* motion: equation (2) — time differencing with ``Δt`` and ``thrld``;
+* edges: Canny, used to fill cracks next to colour/motion evidence.
+
+The fused mask is cleaned morphologically, then crossing vehicles (short blobs that do not
+progress along the scanline) are removed. :func:`column_runs` turns a mask into per-column
+runs of foreground, the detections of :mod:`pipeline.trajectory`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import cv2
+import numpy as np
+import numpy.typing as npt
+
+U8 = npt.NDArray[np.uint8]
+B = npt.NDArray[np.bool_]
+I64 = npt.NDArray[np.int64]
+
+
+def background_mask(g: U8, t1: I64, t2: I64) -> B:
+    """Algorithm 3 applied: ``True`` where ``t1[r] <= g[r, t] <= t2[r]`` (pavement).
+
+    Parameters
+    ----------
+    g : ndarray of uint8, shape (L, T)
+    t1, t2 : ndarray of int, shape (L,)
+
+    Returns
+    -------
+    ndarray of bool, shape (L, T)
+    """
+    gi = g.astype(np.int16)
+    return np.asarray((gi >= t1[:, None]) & (gi <= t2[:, None]))
+
+
+def time_difference(g: U8, dt: int = 2, thrld: int = 10) -> B:
+    """Equation (2): ``|G(t) - G(t-Δt)| >= thrld`` and ``|G(t) - G(t+Δt)| >= thrld``.
+
+    Columns closer than ``dt`` to either end are 0.
+
+    Parameters
+    ----------
+    g : ndarray of uint8, shape (L, T)
+
+    Returns
+    -------
+    ndarray of bool, shape (L, T)
+    """
+    out = np.zeros(g.shape, dtype=bool)
+    n = g.shape[1]
+    if n <= 2 * dt:
+        return out
+    gi = g.astype(np.int16)
+    c = gi[:, dt : n - dt]
+    a = np.abs(c - gi[:, : n - 2 * dt]) >= thrld
+    b = np.abs(c - gi[:, 2 * dt :]) >= thrld
+    out[:, dt : n - dt] = a & b
+    return out
+
+
+def fuse(
+    colour: B,
+    motion: B,
+    edges: U8,
+    close_rows: int,
+    min_rows: int = 5,
+) -> U8:
+    """Fuse colour, motion and edge features into a strand mask.
+
+    Parameters
+    ----------
+    colour, motion : ndarray of bool, shape (L, T)
+        Foreground by background model and by time differencing.
+    edges : ndarray of uint8, shape (L, T)
+        Canny edges (0/255), not dilated: any dilation along time would shift the front
+        of a moving strand by its speed.
+    close_rows : int
+        Height of the vertical closing that joins the parts of one vehicle.
+    min_rows : int
+        Foreground thinner than this along the scanline is removed (vertical opening).
+
+    Returns
+    -------
+    ndarray of uint8, shape (L, T)
+        0/255 mask.
+    """
+    seed: Any = ((colour | motion).astype(np.uint8)) * 255
+    seed = cv2.medianBlur(seed, 3)
+    # only along the scanline (rows): a dilation along time would move fronts forward
+    near: Any = cv2.dilate(seed, np.ones((5, 1), np.uint8))
+    e: Any = cv2.dilate(edges, np.ones((3, 1), np.uint8))
+    m: Any = seed | (e & near)
+    k = np.ones((max(1, close_rows), 3), np.uint8)
+    m = cv2.morphologyEx(m, cv2.MORPH_CLOSE, k)
+    m = cv2.morphologyEx(m, cv2.MORPH_OPEN, np.ones((3, 3), np.uint8))
+    # thin horizontal lines are static structures (edges of markings, cracks), not vehicles
+    m = cv2.morphologyEx(m, cv2.MORPH_OPEN, np.ones((min_rows, 1), np.uint8))
+    return np.asarray(m, dtype=np.uint8)
+
+
+def shadow_fringes(mask: U8, shadow: B, max_frac: float) -> B:
+    """Algorithm 2 applied to strands: the shadow pixels to drop.
+
+    A strand made *mostly* of shadow-like pixels (dark and textureless) is a dark vehicle,
+    not a cast shadow, and is kept whole; in the other strands the shadow pixels go.
+
+    Parameters
+    ----------
+    mask : ndarray of uint8, shape (L, T)
+        Fused strands, 0/255 (used to group pixels into strands).
+    shadow : ndarray of bool, shape (L, T)
+        Shadow pixels from :func:`pipeline.preprocess.remove_shadows`.
+    max_frac : float
+        Strands with a larger shadow fraction are kept unchanged.
+
+    Returns
+    -------
+    ndarray of bool, shape (L, T)
+        Pixels to treat as background.
+    """
+    sh = shadow & (mask > 0)
+    if not sh.any():
+        return sh
+    n, lab, stats, _ = cv2.connectedComponentsWithStats(mask, connectivity=8)
+    area = stats[:, cv2.CC_STAT_AREA].astype(np.float64)
+    lab_sh = lab[sh]
+    shc = np.bincount(lab_sh, minlength=n).astype(np.float64)
+    frac = shc / np.maximum(area, 1.0)
+    drop = shadow & ~(mask > 0)  # shadow pixels outside strands do not matter
+    drop[sh] = frac[lab_sh] <= max_frac
+    return drop
+
+
+def fine_strands(colour: B, motion: B, mask: U8) -> U8:
+    """A less merged version of the strand mask: colour/motion evidence, barely closed.
+
+    Touching strands of queued vehicles merge in :func:`fuse`; here the thin gaps between
+    them survive, so the ends of these runs are candidate fronts of hidden followers.
+
+    Parameters
+    ----------
+    colour, motion : ndarray of bool, shape (L, T)
+    mask : ndarray of uint8, shape (L, T)
+        The fused strands (the result is restricted to them).
+
+    Returns
+    -------
+    ndarray of uint8, shape (L, T)
+    """
+    seed: Any = ((colour | motion).astype(np.uint8)) * 255
+    seed = cv2.medianBlur(seed, 3)
+    seed = cv2.morphologyEx(seed, cv2.MORPH_CLOSE, np.ones((3, 3), np.uint8))
+    seed = cv2.morphologyEx(seed, cv2.MORPH_OPEN, np.ones((3, 3), np.uint8))
+    seed = cv2.morphologyEx(seed, cv2.MORPH_OPEN, np.ones((5, 1), np.uint8))
+    return np.asarray(seed & mask, dtype=np.uint8)
+
+
+@dataclass(frozen=True)
+class BlobReport:
+    """What :func:`clean_blobs` removed (for diagnostics and tests)."""
+
+    small: int
+    crossing: int
+
+
+def clean_blobs(
+    mask: U8,
+    min_area: int,
+    crossing_max_frames: int,
+    crossing_max_progress: float,
+    crossing_max_rows: int,
+    protect_left: bool,
+    protect_right: bool,
+    entry_rows: int = 3,
+) -> tuple[U8, BlobReport]:
+    """Remove specks and crossing vehicles.
+
+    A blob is a *crossing vehicle* when it lasts at most ``crossing_max_frames`` columns,
+    spans at most ``crossing_max_rows`` rows, does not touch the entry rows, and its front
+    (lowest foreground row per column) progresses by at most ``crossing_max_progress`` rows:
+    traffic crossing the scanline occupies a fixed stretch of it for a short time, while a
+    vehicle travelling along it draws a slanted strand. Blobs touching the window's left or
+    right border are kept unless that border is the start or end of the video
+    (``protect_left``/``protect_right`` False), because their duration is unknown.
+
+    Parameters
+    ----------
+    mask : ndarray of uint8, shape (L, T)
+        0/255.
+
+    Returns
+    -------
+    mask : ndarray of uint8, shape (L, T)
+    report : BlobReport
+    """
+    n, lab, stats, _ = cv2.connectedComponentsWithStats(mask, connectivity=8)
+    if n <= 1:
+        return mask, BlobReport(0, 0)
+    x = stats[:, cv2.CC_STAT_LEFT]
+    y = stats[:, cv2.CC_STAT_TOP]
+    w = stats[:, cv2.CC_STAT_WIDTH]
+    h = stats[:, cv2.CC_STAT_HEIGHT]
+    area = stats[:, cv2.CC_STAT_AREA]
+    ncols = mask.shape[1]
+    remove = np.zeros(n, dtype=bool)
+    small = (area < min_area) | (h < max(2, entry_rows))
+    small[0] = False
+    remove |= small
+    touches_l = (x == 0) & protect_left
+    touches_r = (x + w >= ncols) & protect_right
+    cand = (
+        ~remove
+        & (w <= crossing_max_frames)
+        & (h <= crossing_max_rows)
+        & (y >= entry_rows)
+        & ~touches_l
+        & ~touches_r
+    )
+    cand[0] = False
+    n_cross = 0
+    for k in np.flatnonzero(cand):
+        sub = lab[y[k] : y[k] + h[k], x[k] : x[k] + w[k]] == k
+        rows = np.arange(h[k])[:, None]
+        front = np.where(sub, rows, -1).max(axis=0)
+        front = front[front >= 0]
+        if front.size == 0:
+            continue
+        prog = float(np.percentile(front[-3:], 50) - np.percentile(front[:3], 50))
+        if prog <= crossing_max_progress:
+            remove[k] = True
+            n_cross += 1
+    if not remove.any():
+        return mask, BlobReport(0, 0)
+    keep = ~remove
+    keep[0] = False
+    out = np.where(keep[lab], np.uint8(255), np.uint8(0)).astype(np.uint8)
+    return out, BlobReport(int(small.sum()), n_cross)
+
+
+def column_runs(mask: U8 | B, min_len: int = 1) -> tuple[I64, I64, I64]:
+    """Foreground runs of every column.
+
+    Parameters
+    ----------
+    mask : ndarray, shape (L, T)
+        Non-zero = foreground.
+    min_len : int
+        Runs shorter than this are dropped.
+
+    Returns
+    -------
+    col, start, end : ndarray of int64, shape (R,)
+        Column index, first and last row (inclusive) of each run, sorted by column then row.
+    """
+    m = np.ascontiguousarray(np.asarray(mask).astype(bool).T).astype(np.int8)  # (T, L)
+    pad = np.zeros((m.shape[0], m.shape[1] + 2), dtype=np.int8)
+    pad[:, 1:-1] = m
+    d = np.diff(pad, axis=1)
+    cc, rr = np.nonzero(d)
+    sign = d[cc, rr]
+    # per column the transitions alternate +1 (start) / -1 (end)
+    col = cc[sign > 0].astype(np.int64)
+    start = rr[sign > 0].astype(np.int64)
+    end = rr[sign < 0].astype(np.int64) - 1
+    if min_len > 1:
+        ok = end - start + 1 >= min_len
+        col, start, end = col[ok], start[ok], end[ok]
+    return col, start, end

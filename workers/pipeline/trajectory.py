@@ -1,0 +1,510 @@
+"""Pixel trajectories from strand masks: one monotone front-edge curve ``s(t)`` per vehicle.
+
+The strand mask of each STmap column is a set of foreground runs along the scanline. A
+column-by-column tracker follows the vehicles' front edges (the lower end of their run, as
+traffic moves towards increasing rows):
+
+* vehicles keep their order inside a lane, so tracks are associated leader first and a
+  follower's gate ends behind its leader (this splits touching strands of queued vehicles);
+* a track whose prediction lies inside a foreground run it cannot claim (merged with the
+  leader, a crossing vehicle or an invader) coasts, *supported*;
+* a track without any support coasts through short occlusions (``max_gap_s`` while moving)
+  and through long stops (``max_stop_s`` once halted: a waiting vehicle does not vanish when
+  the background model absorbs it);
+* new tracks start near the entry (or anywhere in the first ``start_birth_s`` of the video)
+  and must be confirmed by ``confirm_frames`` detections.
+
+Finished tracks are made monotone by weighted isotonic regression and extrapolated to the
+entry point when they were first seen just after it.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+import numpy.typing as npt
+
+from pipeline.config import EngineParams
+
+F64 = npt.NDArray[np.float64]
+I64 = npt.NDArray[np.int64]
+
+STOP_V = 0.15  # px/frame below which a track counts as halted
+MIN_BIRTH_PROGRESS = 3.0  # px a new track must advance before it is confirmed
+
+
+@dataclass
+class _Track:
+    tid: int
+    s: float
+    v: float
+    born: int
+    last_det: int
+    last_support: int
+    start_born: bool
+    frames: list[int] = field(default_factory=list)
+    fronts: list[float] = field(default_factory=list)
+    rears: list[float] = field(default_factory=list)
+    det: list[bool] = field(default_factory=list)
+    sup: list[bool] = field(default_factory=list)
+    moving: list[bool] = field(default_factory=list)
+    n_det: int = 0
+    strength: float = 0.0
+    rear: float = math.nan
+    exited: bool = False
+    halted: bool = False
+    confirmed: bool = False
+    s_birth: float = 0.0
+    reason: str = ""
+
+
+@dataclass
+class RawTrack:
+    """A finished track, before smoothing.
+
+    Attributes
+    ----------
+    frames : ndarray of int64, shape (N,)
+    fronts, rears : ndarray of float64, shape (N,)
+        Front and rear row per frame (rear NaN when unknown, fronts coasted when not detected).
+    det : ndarray of bool, shape (N,)
+        Whether the front was measured in that frame.
+    strength : float
+        Sum of the detected run lengths (rows x frames): evidence for de-duplication.
+    exited : bool
+        The front reached the last scanline pixel.
+    start_born : bool
+        Born in the first seconds of the video (possibly mid-scanline).
+    open_end : bool
+        Still being tracked when the video ended.
+    """
+
+    tid: int
+    frames: I64
+    fronts: F64
+    rears: F64
+    det: npt.NDArray[np.bool_]
+    strength: float
+    exited: bool
+    start_born: bool
+    open_end: bool
+    reason: str = ""
+    moving_det_frac: float = 1.0
+
+
+class Tracker:
+    """Column-by-column front-edge tracker of one scanline.
+
+    Parameters
+    ----------
+    length : int
+        Scanline pixels ``L`` (rows of the STmap).
+    fps : float
+    params : EngineParams
+    """
+
+    def __init__(self, length: int, fps: float, params: EngineParams) -> None:
+        self.L = int(length)
+        self.fps = float(fps)
+        p = params
+        self.p = p
+        self.max_gap = max(1, round(p.max_gap_s * fps))
+        self.max_stop = max(1, round(p.max_stop_s * fps))
+        self.max_unseen_stop = max(1, round(p.max_unseen_stop_s * fps))
+        self.birth_zone = max(p.min_vehicle_px + 2, p.birth_zone_frac * self.L)
+        self.start_frames = round(p.start_birth_s * fps)
+        self.confirm_limit = max(p.confirm_frames + 2, round(fps))
+        self.exit_row = self.L - 1 - p.exit_margin_px
+        self.active: list[_Track] = []
+        self.finished: list[RawTrack] = []
+        self._next = 0
+
+    # ------------------------------------------------------------------------------------
+    def step_block(
+        self,
+        frame0: int,
+        ncols: int,
+        col: I64,
+        start: I64,
+        end: I64,
+        fine: tuple[I64, I64, I64] | None = None,
+    ) -> None:
+        """Consume ``ncols`` consecutive STmap columns.
+
+        Parameters
+        ----------
+        frame0 : int
+            Global frame of column 0.
+        ncols : int
+        col, start, end : ndarray of int64, shape (R,)
+            Runs as returned by :func:`pipeline.strands.column_runs` (sorted by column).
+        fine : (col, start, end), optional
+            Runs of a less merged mask; their ends are extra front candidates for tracks
+            whose front is hidden inside a run (touching strands of queued vehicles).
+        """
+        bounds = np.searchsorted(col, np.arange(ncols + 1)).tolist()
+        st_all = start.tolist()
+        en_all = end.tolist()
+        if fine is not None:
+            fb = np.searchsorted(fine[0], np.arange(ncols + 1)).tolist()
+            fe_all = fine[2].tolist()
+        for c in range(ncols):
+            i0, i1 = bounds[c], bounds[c + 1]
+            if i0 == i1 and not self.active:
+                continue
+            fe = fe_all[fb[c] : fb[c + 1]] if fine is not None else []
+            self._step(frame0 + c, st_all[i0:i1], en_all[i0:i1], fe)
+
+    def _step(self, t: int, st: list[int], en: list[int], fe: list[int] | None = None) -> None:
+        p = self.p
+        nr = len(st)
+        taken = [False] * nr
+        self.active.sort(key=lambda tr: -tr.s)
+        leader_limit = math.inf
+        done: list[_Track] = []
+        leader_v = 0.0
+        leader_run = -1
+        ghosts: list[_Track] = []
+        # a halted track nobody has seen for a while, reached by the strand of the vehicle
+        # behind it, was a false halt (its vehicle left unseen): end it before association
+        if len(self.active) > 1:
+            for k in range(len(self.active) - 1):
+                tr = self.active[k]
+                if not tr.halted or t - tr.last_support <= self.max_gap:
+                    continue
+                fol = self.active[k + 1].s
+                for j in range(nr):
+                    if st[j] - 2 <= fol <= en[j] + 2 and en[j] >= tr.s - p.gate_back_px:
+                        tr.reason = "ghost"
+                        ghosts.append(tr)
+                        break
+            for tr in ghosts:
+                self.active.remove(tr)
+                self._finish(tr, open_end=False)
+        for tr in self.active:
+            if not tr.confirmed and tr.n_det >= p.confirm_frames:
+                # a new vehicle must move (it is entering), or be there from the start
+                tr.confirmed = tr.start_born or tr.s - tr.s_birth >= max(
+                    MIN_BIRTH_PROGRESS, p.min_vehicle_px
+                )
+            confirmed = tr.confirmed
+            gap = t - tr.last_det
+            pred = tr.s + tr.v
+            if confirmed:
+                hi = pred + p.gate_fwd_px + 0.5 * tr.v + 0.5 * min(gap, 60)
+            else:
+                hi = tr.s + p.vmax_px_per_frame
+            hi = min(hi, tr.s + p.vmax_px_per_frame * gap, leader_limit)
+            lo = tr.s - p.gate_back_px
+            best = -1
+            bestd = math.inf
+            for j in range(nr):
+                if taken[j]:
+                    continue
+                e = en[j]
+                if lo <= e <= hi:
+                    d = abs(e - pred)
+                    if d < bestd:
+                        best, bestd = j, d
+            merged = False
+            hold = best
+            meas_fine = math.nan
+            if best < 0 and fe and confirmed:
+                bd = math.inf
+                for e in fe:
+                    if lo <= e <= hi and abs(e - pred) < bd and e < leader_limit:
+                        meas_fine, bd = float(e), abs(e - pred)
+            if best >= 0 or not math.isnan(meas_fine):
+                if best >= 0:
+                    taken[best] = True
+                    meas = float(en[best])
+                    rear = float(st[best])
+                    size = en[best] - st[best] + 1
+                else:
+                    meas = meas_fine
+                    rear = math.nan
+                    size = 0
+                    for j in range(nr):
+                        if st[j] - 2 <= meas <= en[j] + 2:
+                            hold = j
+                            break
+                innov = meas - pred
+                if not confirmed:
+                    # fast initial velocity estimate
+                    dt = max(1, t - tr.last_det)
+                    vnew = (meas - tr.s) / dt
+                    tr.v = min(max(0.5 * tr.v + 0.5 * vnew, 0.0), p.vmax_px_per_frame)
+                    tr.s = max(meas, tr.s - p.gate_back_px)
+                else:
+                    tr.s = max(pred + 0.6 * innov, tr.s - p.gate_back_px)
+                    tr.v = min(max(tr.v + p.track_beta * innov, 0.0), p.vmax_px_per_frame)
+                tr.halted = confirmed and tr.v < STOP_V
+                tr.last_det = t
+                tr.last_support = t
+                tr.n_det += 1
+                tr.rear = rear
+                tr.strength += size
+                tr.frames.append(t)
+                tr.fronts.append(meas)
+                tr.rears.append(rear)
+                tr.det.append(True)
+                tr.sup.append(True)
+                tr.moving.append(tr.v > STOP_V)
+            else:
+                supported = False
+                for j in range(nr):
+                    if st[j] - 2 <= pred <= en[j] + 2:
+                        supported = True
+                        merged = j == leader_run
+                        hold = j
+                        break
+                behind_leader = merged or leader_limit - tr.s < p.min_vehicle_px
+                if tr.halted:
+                    tr.v = 0.0
+                elif merged:
+                    tr.v = leader_v  # moves with the platoon it is merged into
+                elif behind_leader:
+                    tr.v = min(tr.v, leader_v)
+                new_s = min(tr.s + tr.v, max(hi, tr.s))
+                tr.s = max(tr.s, new_s)
+                if supported:
+                    tr.last_support = t
+                tr.frames.append(t)
+                tr.fronts.append(tr.s)
+                tr.rears.append(math.nan)
+                tr.det.append(False)
+                tr.sup.append(supported)
+                tr.moving.append(tr.v > STOP_V)
+                unsup = t - tr.last_support
+                if not confirmed:
+                    if gap > 2 or t - tr.born > self.confirm_limit:
+                        tr.reason = "unconfirmed"
+                        done.append(tr)
+                        continue
+                elif tr.halted or behind_leader:
+                    if unsup > self.max_unseen_stop or gap > self.max_stop:
+                        tr.reason = "stop-timeout"
+                        done.append(tr)
+                        continue
+                elif unsup > self.max_gap or gap > 2 * self.max_gap:
+                    tr.reason = "lost-unsupported" if unsup > self.max_gap else "lost-supported"
+                    done.append(tr)
+                    continue
+            if not confirmed and t - tr.born > self.confirm_limit:
+                tr.reason = "unconfirmed"
+                done.append(tr)
+                continue
+            if tr.s >= self.exit_row and confirmed:
+                tr.exited = True
+                tr.reason = "exit"
+                done.append(tr)
+                continue
+            leader_limit = tr.s - p.min_vehicle_px
+            leader_v = tr.v
+            # the run holding this track's front (claimed, or merged into the leader's)
+            leader_run = hold
+        for tr in done:
+            self.active.remove(tr)
+            self._finish(tr, open_end=False)
+        # births
+        if nr and not all(taken):
+            start_phase = t < self.start_frames
+            stuck_px = 2 * p.min_vehicle_px
+            zone = self.birth_zone
+
+            def stuck(tr: _Track) -> bool:
+                return tr.s <= zone and tr.s - tr.s_birth < stuck_px
+
+            rear_most = math.inf
+            for j in range(nr - 1, -1, -1):
+                if taken[j]:
+                    continue
+                a, e = st[j], en[j]
+                if e - a + 1 < p.min_vehicle_px or e >= self.exit_row:
+                    continue
+                if not start_phase and e > zone:
+                    continue
+                if rear_most == math.inf:
+                    rear_most = min((tr.s for tr in self.active if not stuck(tr)), default=math.inf)
+                if any(a - 2 <= tr.s <= e + 2 for tr in self.active):
+                    continue
+                if not start_phase and (e > self.birth_zone or e >= rear_most - p.min_vehicle_px):
+                    continue
+                # tracks stuck behind the new strand near the entry, which never moved, were
+                # fragments of it (its shadow, or its body seen before its front)
+                for tr in [tr for tr in self.active if tr.s < a and stuck(tr)]:
+                    self.active.remove(tr)
+                tr = _Track(
+                    tid=self._next,
+                    s=float(e),
+                    v=0.0,
+                    born=t,
+                    last_det=t,
+                    last_support=t,
+                    start_born=start_phase,
+                    s_birth=float(e),
+                )
+                self._next += 1
+                tr.n_det = 1
+                tr.rear = float(a)
+                tr.strength = e - a + 1
+                tr.frames.append(t)
+                tr.fronts.append(float(e))
+                tr.rears.append(float(a))
+                tr.det.append(True)
+                tr.sup.append(True)
+                tr.moving.append(False)
+                self.active.append(tr)
+                if rear_most == math.inf:
+                    rear_most = min((x.s for x in self.active if not stuck(x)), default=math.inf)
+                rear_most = min(rear_most, float(e))
+
+    def _finish(self, tr: _Track, open_end: bool) -> None:
+        if not tr.confirmed:
+            return
+        det = np.asarray(tr.det, dtype=bool)
+        last = int(np.flatnonzero(det)[-1]) + 1
+        if tr.exited:
+            last = len(det)
+        elif open_end and tr.halted:
+            # a queued vehicle at the end of the clip: keep it while its strand is visible
+            last = int(np.flatnonzero(np.asarray(tr.sup, dtype=bool))[-1]) + 1
+        self.finished.append(
+            RawTrack(
+                tid=tr.tid,
+                frames=np.asarray(tr.frames[:last], dtype=np.int64),
+                fronts=np.asarray(tr.fronts[:last], dtype=np.float64),
+                rears=np.asarray(tr.rears[:last], dtype=np.float64),
+                det=det[:last],
+                moving_det_frac=_moving_det_frac(det, tr.moving),
+                strength=float(tr.strength),
+                exited=tr.exited,
+                start_born=tr.start_born,
+                open_end=open_end,
+                reason=tr.reason or ("end-of-video" if open_end else ""),
+            )
+        )
+
+    def finish(self) -> list[RawTrack]:
+        """End of video: close every active track and return all finished tracks."""
+        for tr in self.active:
+            self._finish(tr, open_end=True)
+        self.active = []
+        return self.finished
+
+
+def _moving_det_frac(det: npt.NDArray[np.bool_], moving: list[bool]) -> float:
+    mv = np.asarray(moving, dtype=bool)
+    if mv.sum() < 10:
+        return 1.0
+    return float(det[mv].mean())
+
+
+@dataclass
+class Trajectory:
+    """A smoothed, monotone front trajectory in STmap rows.
+
+    Attributes
+    ----------
+    frames : ndarray of int64, shape (N,)
+        Consecutive frames.
+    rows : ndarray of float64, shape (N,)
+        Front row (0 … L-1), non-decreasing.
+    rear_rows : ndarray of float64, shape (N,)
+        Rear row (NaN where unknown), never ahead of the front.
+    raw : RawTrack
+    """
+
+    frames: I64
+    rows: F64
+    rear_rows: F64
+    raw: RawTrack
+
+
+def isotonic_increasing(y: F64, w: F64) -> F64:
+    """Weighted least-squares non-decreasing fit (pool adjacent violators).
+
+    Parameters
+    ----------
+    y, w : ndarray of float64, shape (N,)
+        Values and positive weights.
+
+    Returns
+    -------
+    ndarray of float64, shape (N,)
+    """
+    vals: list[float] = []
+    wts: list[float] = []
+    cnt: list[int] = []
+    for yi, wi in zip(y.tolist(), w.tolist(), strict=True):
+        v, ww, c = yi, wi, 1
+        while vals and vals[-1] > v:
+            pv, pw, pc = vals.pop(), wts.pop(), cnt.pop()
+            v = (pv * pw + v * ww) / (pw + ww)
+            ww += pw
+            c += pc
+        vals.append(v)
+        wts.append(ww)
+        cnt.append(c)
+    return np.repeat(np.asarray(vals, dtype=np.float64), cnt)
+
+
+def smooth_track(raw: RawTrack, length: int, fps: float) -> Trajectory:
+    """Monotone smoothing and entry extrapolation of one track.
+
+    Parameters
+    ----------
+    raw : RawTrack
+    length : int
+        Scanline pixels ``L``.
+    fps : float
+
+    Returns
+    -------
+    Trajectory
+    """
+    w = np.where(raw.det, 1.0, 0.05)
+    y = isotonic_increasing(raw.fronts, w)
+    y = np.clip(y, 0.0, length - 1.0)
+    frames = raw.frames
+    rear = np.where(raw.det, np.minimum(raw.rears, y), np.nan)
+    if raw.exited:
+        y[-1] = length - 1.0
+    # extrapolate back to the entry point when first seen just after it
+    if not raw.start_born and y[0] > 0.5 and frames[0] > 0:
+        k = min(len(y) - 1, max(3, round(0.3 * fps)))
+        v0 = (y[k] - y[0]) / max(1, frames[k] - frames[0]) if k > 0 else 0.0
+        if v0 > 0.2:
+            n_back = min(math.ceil(y[0] / v0), int(frames[0]), round(2 * fps))
+            if n_back > 0:
+                fb = np.arange(frames[0] - n_back, frames[0], dtype=np.int64)
+                yb = np.maximum(y[0] - v0 * (frames[0] - fb), 0.0)
+                frames = np.concatenate([fb, frames])
+                y = np.concatenate([yb, y])
+                rear = np.concatenate([np.full(n_back, np.nan), rear])
+    return Trajectory(frames=frames, rows=y, rear_rows=rear, raw=raw)
+
+
+def keep_track(raw: RawTrack, length: int, fps: float, params: EngineParams) -> bool:
+    """Reporting rule: a real vehicle progressed, exited, or was cut by the clip's ends.
+
+    Parameters
+    ----------
+    raw : RawTrack
+    length : int
+    fps : float
+    params : EngineParams
+    """
+    if raw.det.sum() < params.confirm_frames:
+        return False
+    if raw.moving_det_frac < 0.25:
+        # never seen on its own while moving: a second track on another vehicle's strand
+        return False
+    prog = float(raw.fronts[raw.det].max() - raw.fronts[raw.det].min())
+    if raw.exited or prog >= params.min_track_progress_frac * length:
+        return True
+    # cut by the clip: waiting at its start or still approaching/waiting at its end
+    long_enough = raw.det.sum() >= max(params.confirm_frames, round(0.5 * fps))
+    return bool((raw.start_born or raw.open_end) and long_enough)

@@ -1,0 +1,216 @@
+"""``simt process VIDEO --scanlines SCANLINES.json --out DIR [--calibration CALIB.json]``.
+
+Writes ``DIR/trajectories.csv`` (one row per vehicle per frame), ``DIR/summary.json`` and
+``DIR/stmaps/<scanline id>.png`` (STmaps with the trajectories drawn).
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import math
+import shutil
+import sys
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+WORLD_COLUMNS = ("x", "y", "z", "lon", "lat", "speed_mps", "accel_mps2")
+BASE_COLUMNS = ("track_id", "scanline_id", "frame", "time_s", "s_px", "u", "v", "rear_s_px")
+
+
+def register(sub: Any) -> None:
+    """Add the ``process`` sub-command to an argparse subparsers object."""
+    p = sub.add_parser(
+        "process",
+        help="extract vehicle trajectories along scanlines from a video (no server needed)",
+        description="Scanline (STmap) trajectory extraction: one decode pass for all scanlines.",
+    )
+    p.add_argument("video", type=Path, help="video file (H.264, HEVC, ...)")
+    p.add_argument("--scanlines", type=Path, required=True, help="SCANLINES.json")
+    p.add_argument("--out", type=Path, required=True, help="output directory")
+    p.add_argument("--calibration", type=Path, help="CALIB.json: adds world columns")
+    p.add_argument("--params", type=Path, help="JSON file with EngineParams overrides")
+    p.add_argument("--no-stmaps", action="store_true", help="do not write STmap pictures")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(handler=run)
+
+
+def _load_json(path: Path, what: str) -> Any:
+    try:
+        return json.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise SystemExit(f"simt process: {what} file not found: {path}") from None
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise SystemExit(f"simt process: cannot read {what} {path}: {exc}") from None
+
+
+def _fmt(x: float) -> str:
+    if not math.isfinite(x):
+        return ""
+    return f"{x:.3f}"
+
+
+def _fmt_world(key: str, x: float) -> str:
+    if not math.isfinite(x):
+        return ""
+    if key in ("lon", "lat"):
+        return f"{x:.8f}"
+    return f"{x:.3f}"
+
+
+def run(args: argparse.Namespace) -> int:
+    """Handler of ``simt process``; returns the exit code (0 ok, 2 bad input)."""
+    try:
+        return _run(args)
+    except SystemExit as exc:
+        if isinstance(exc.code, str):
+            print(exc.code, file=sys.stderr)
+            return 2
+        raise
+
+
+def _run(args: argparse.Namespace) -> int:
+    import cv2
+
+    from jobs.process import process_video, vehicle_counts
+    from jobs.video_io import probe
+    from pipeline.config import EngineParams
+    from pipeline.errors import SimtError
+    from pipeline.scanline import parse_scanlines
+
+    video: Path = args.video
+    if not video.is_file():
+        print(f"simt process: video file not found: {video}", file=sys.stderr)
+        return 2
+    sl_obj = _load_json(args.scanlines, "scanlines")
+    calib = _load_json(args.calibration, "calibration") if args.calibration else None
+    try:
+        params = EngineParams(**_load_json(args.params, "params")) if args.params else None
+    except ValueError as exc:
+        print(f"simt process: invalid params: {exc}", file=sys.stderr)
+        return 2
+
+    out: Path = args.out
+    try:
+        info = probe(video)
+        scanlines = parse_scanlines(sl_obj, frame_size=(info["width"], info["height"]))
+        out.mkdir(parents=True, exist_ok=True)
+        stdir = out / "stmaps"
+        if not args.no_stmaps:
+            stdir.mkdir(exist_ok=True)
+    except SimtError as exc:
+        print(f"simt process: {exc}", file=sys.stderr)
+        return 2
+    except OSError as exc:
+        print(f"simt process: cannot create output directory {out}: {exc}", file=sys.stderr)
+        return 2
+
+    bar = None
+    if not args.quiet and sys.stderr.isatty():
+        from tqdm import tqdm
+
+        term_cols = shutil.get_terminal_size((100, 20)).columns or 100
+        bar = tqdm(
+            total=1000,
+            unit="‰",
+            desc="decode",
+            file=sys.stderr,
+            leave=True,
+            ncols=term_cols,
+            bar_format="{desc:>12} {percentage:3.0f}%|{bar}| {elapsed}<{remaining}",
+        )
+
+    def progress(frac: float, stage: str) -> None:
+        if bar is not None:
+            bar.set_description(stage, refresh=False)
+            bar.n = round(1000 * frac)
+            bar.refresh()
+
+    def sink(sid: str, img: np.ndarray) -> None:
+        cv2.imwrite(str(stdir / f"{sid}.png"), img, [cv2.IMWRITE_PNG_COMPRESSION, 1])
+
+    try:
+        res = process_video(
+            video,
+            scanlines,
+            calibration=calib,
+            params=params,
+            progress=progress,
+            stmap_sink=None if args.no_stmaps else sink,
+        )
+    except SimtError as exc:
+        if bar is not None:
+            bar.close()
+        print(f"simt process: {exc}", file=sys.stderr)
+        return 2
+    if bar is not None:
+        bar.close()
+
+    world = any(t.world is not None for t in res.tracks)
+    cols = list(BASE_COLUMNS) + (list(WORLD_COLUMNS) if world else [])
+    tmp = out / "trajectories.csv.tmp"
+    with tmp.open("w", newline="", encoding="utf-8") as fh:
+        wr = csv.writer(fh)
+        wr.writerow(cols)
+        for t in res.tracks:
+            rear = t.rear_s_px if t.rear_s_px is not None else np.full(t.frame.shape, np.nan)
+            wcols = [t.world.get(k) for k in WORLD_COLUMNS] if (world and t.world) else None
+            for i in range(t.frame.shape[0]):
+                row = [
+                    t.track_id,
+                    t.scanline_id,
+                    str(int(t.frame[i])),
+                    f"{t.time_s[i]:.4f}",
+                    _fmt(float(t.s_px[i])),
+                    _fmt(float(t.u[i])),
+                    _fmt(float(t.v[i])),
+                    _fmt(float(rear[i])),
+                ]
+                if world:
+                    if wcols is None:
+                        row += [""] * len(WORLD_COLUMNS)
+                    else:
+                        row += [
+                            _fmt_world(k, float(c[i])) if c is not None else ""
+                            for k, c in zip(WORLD_COLUMNS, wcols, strict=True)
+                        ]
+                wr.writerow(row)
+    tmp.replace(out / "trajectories.csv")
+    counts = vehicle_counts(res, scanlines)
+    summary = {
+        "video": str(video),
+        "frames": res.frames,
+        "fps": res.fps,
+        "width": res.width,
+        "height": res.height,
+        "duration_s": res.frames / res.fps if res.fps else 0.0,
+        "processing_s": round(res.processing_s, 3),
+        "realtime_factor": round((res.frames / res.fps) / res.processing_s, 3)
+        if res.processing_s > 0
+        else None,
+        "georeferenced": world,
+        "vehicle_count": sum(counts.values()),
+        "scanlines": [
+            {
+                "id": s.id,
+                "movement": s.movement,
+                "pixels": s.length,
+                "vehicle_count": counts[s.id],
+                "direction_score": None
+                if res.direction.get(s.id) is None
+                else round(float(res.direction[s.id] or 0.0), 3),
+            }
+            for s in scanlines
+        ],
+        "counts": counts,
+    }
+    (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n", encoding="utf-8")
+    print(
+        f"simt process: {summary['vehicle_count']} vehicles on {len(scanlines)} scanlines, "
+        f"{res.frames} frames in {res.processing_s:.1f} s → {out}",
+        file=sys.stderr,
+    )
+    return 0
