@@ -1,0 +1,96 @@
+"""Accuracy of the scanline engine on generated scenarios from held-out seeds (issue 3 targets).
+
+For each seed: ``simt synth`` (90 s, 1280x720, several lanes, queues, crossing traffic) →
+``simt process`` → ``simt evaluate``; prints the seed report's Table 2 metrics per seed and
+pooled. The seeds below were never used while the engine was tuned; pass others with --seeds.
+
+    .venv/bin/python bench/bench_accuracy.py [--seeds 7001 7002 7003] [--seconds 90]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+HELD_OUT = (7001, 7002, 7003)
+
+
+def run(cmd: list[str]) -> None:
+    r = subprocess.run(cmd, capture_output=True, text=True, check=False)
+    if r.returncode != 0:
+        raise SystemExit(f"{' '.join(cmd)} failed:\n{r.stderr[-3000:]}")
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--seeds", type=int, nargs="+", default=list(HELD_OUT))
+    ap.add_argument("--seconds", type=int, default=90)
+    ap.add_argument("--size", default="1280x720")
+    ap.add_argument("--work", type=Path, default=None, help="keep scenes here (default: a temp dir)")
+    ap.add_argument("--json", type=Path, default=None, help="write the results here")
+    args = ap.parse_args()
+
+    simt = [sys.executable, "-m", "simt"]
+    work = args.work or Path(tempfile.mkdtemp(prefix="simt-acc-"))
+    rows = []
+    pooled = {"truth": 0, "detected_err": 0, "events": 0, "matched": 0}
+    for seed in args.seeds:
+        scene = work / f"seed{seed}"
+        t0 = time.perf_counter()
+        run([*simt, "synth", str(scene), "--seed", str(seed), "--seconds", str(args.seconds), "--size", args.size])
+        t1 = time.perf_counter()
+        run([*simt, "process", str(scene / "video.mp4"), "--scanlines", str(scene / "scanlines.json"),
+             "--calibration", str(scene / "camera.json"), "--out", str(scene / "run")])  # fmt: skip
+        t2 = time.perf_counter()
+        run([*simt, "evaluate", "--truth", str(scene), "--trajectories", str(scene / "run" / "trajectories.csv"),
+             "--out", str(scene / "eval.json")])  # fmt: skip
+        total = json.loads((scene / "eval.json").read_text())["total"]
+        per = json.loads((scene / "eval.json").read_text())["scanlines"]
+        err = sum(abs(s["detected_count"] - s["truth_count"]) for s in per)
+        pooled["truth"] += total["truth_count"]
+        pooled["detected_err"] += err
+        pooled["events"] += total["truth_events"]
+        pooled["matched"] += total["matched_events"]
+        rows.append(
+            {
+                "seed": seed,
+                "vehicles": total["truth_count"],
+                "detected": total["detected_count"],
+                "count_accuracy": total["count_accuracy"],
+                "count_accuracy_per_scanline_abs": 1 - err / max(1, total["truth_count"]),
+                "time_accuracy": total["time_accuracy"],
+                "time_error_median_s": total["time_error_median_s"],
+                "position_error_median_px": total["position_error_median_px"],
+                "synth_s": round(t1 - t0, 1),
+                "process_s": round(t2 - t1, 1),
+            }
+        )
+    print(f"{'seed':>6} {'veh':>5} {'det':>5} {'count%':>7} {'count%/sl':>9} {'time%':>6} {'med|dt|':>7} {'pos px':>7}")
+    for r in rows:
+        print(
+            f"{r['seed']:>6} {r['vehicles']:>5} {r['detected']:>5} {100 * r['count_accuracy']:7.2f} "
+            f"{100 * r['count_accuracy_per_scanline_abs']:9.2f} {100 * r['time_accuracy']:6.2f} "
+            f"{r['time_error_median_s'] or 0:7.2f} {r['position_error_median_px'] or 0:7.1f}"
+        )
+    summary = {
+        "seeds": rows,
+        "pooled_count_accuracy_per_scanline_abs": 1 - pooled["detected_err"] / max(1, pooled["truth"]),
+        "pooled_time_accuracy": pooled["matched"] / max(1, pooled["events"]),
+        "targets": {"count_accuracy": 0.97, "time_accuracy": 0.95},
+    }
+    print(
+        f"pooled: count accuracy {100 * summary['pooled_count_accuracy_per_scanline_abs']:.2f} % "
+        f"(sum of per-scanline |errors|), point-level time accuracy {100 * summary['pooled_time_accuracy']:.2f} %"
+    )
+    if args.json:
+        args.json.write_text(json.dumps(summary, indent=2))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
