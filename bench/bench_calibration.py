@@ -2,7 +2,7 @@
 
 Run: ``.venv/bin/python bench/bench_calibration.py [--quick] [--json OUT.json]``.
 
-Sections (each prints a Markdown table; the numbers go into ``bench/README-calibration.md``):
+Sections (each prints a Markdown table; the numbers go into ``bench/README.md``):
 
 1. GCP calibration on generated scenes, 0.5 px GCP noise (targets: mean reprojection ≤ 1.0 px,
    camera position within 0.5 m). Also the seed's site CRS, EPSG:3424 (NJ State Plane, ftUS).
