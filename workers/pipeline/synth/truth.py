@@ -29,6 +29,20 @@ FloatArray = npt.NDArray[np.float64]
 EXTEND_BEFORE_M = 25.0
 EXTEND_AFTER_M = 45.0
 
+#: the columns of truth.csv (docs/contracts.md), in file order
+TRUTH_COLUMNS = (
+    "vehicle_id",
+    "scanline_id",
+    "frame",
+    "time_s",
+    "s_px",
+    "s_px_ground",
+    "u",
+    "v",
+    "x",
+    "y",
+)
+
 
 @dataclass(frozen=True)
 class SynthScanline:
@@ -376,21 +390,7 @@ def compute_truth(scene: Scene, traffic: Traffic, scanlines: list[SynthScanline]
     front, heading = trajectory_poses(scene, traffic)
     par, _ = box_parameters(traffic.vehicles)
     by_path = {sl.path: sl for sl in scanlines}
-    cols: dict[str, list[npt.NDArray[np.generic]]] = {
-        k: []
-        for k in (
-            "vehicle_id",
-            "scanline_id",
-            "frame",
-            "time_s",
-            "s_px",
-            "s_px_ground",
-            "u",
-            "v",
-            "x",
-            "y",
-        )
-    }
+    cols: dict[str, list[npt.NDArray[np.generic]]] = {k: [] for k in TRUTH_COLUMNS}
     events: list[dict[str, object]] = []
     trees: dict[str, cKDTree] = {}
     for vi, spec in enumerate(traffic.vehicles):

@@ -114,18 +114,9 @@ def _fmt(x: float | None, nd: int = 4) -> str:
 
 
 def _write_truth(path: Path, rows: dict[str, np.ndarray], origin: np.ndarray) -> None:
-    cols = [
-        "vehicle_id",
-        "scanline_id",
-        "frame",
-        "time_s",
-        "s_px",
-        "s_px_ground",
-        "u",
-        "v",
-        "x",
-        "y",
-    ]
+    from pipeline.synth.truth import TRUTH_COLUMNS
+
+    cols = list(TRUTH_COLUMNS)
     n = int(rows["frame"].size)
     with path.open("w", newline="") as fh:
         w = csv.writer(fh)
