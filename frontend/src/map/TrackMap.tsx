@@ -260,6 +260,14 @@ export function TrackMap({set, job}: TrackMapProps) {
               {k} {v}
             </span>
           ))}
+          <a
+            className="mapinfo__download"
+            href={`/api/v1/tracks.csv?job=${encodeURIComponent(jobId)}`}
+            download
+            data-testid="download-csv"
+          >
+            Download CSV
+          </a>
         </div>
         {stats.length > 1 || stats[0]?.id ? (
           <button
