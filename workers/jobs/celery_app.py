@@ -44,6 +44,16 @@ def _fresh_connections(**_: Any) -> None:
     get_engine().dispose(close=False)
 
 
+def _queue_is_empty() -> bool:
+    """True when no message waits in the video queue (so a stale queued job lost its message)."""
+    try:
+        with app.connection_for_read() as conn:
+            declared = conn.default_channel.queue_declare(queue=VIDEO_QUEUE, passive=True)
+            return int(declared.message_count) == 0
+    except Exception:  # the queue does not exist yet, or the broker is unreachable
+        return True
+
+
 def reap_once() -> list[str]:
     """Re-queue stale jobs now; returns the ids that were re-sent."""
     from simt_api.db import session_scope
@@ -51,7 +61,9 @@ def reap_once() -> list[str]:
     from simt_api.services import jobs as jobs_service
 
     with session_scope() as db:
-        ids = jobs_service.requeue_stale(db, stale_after_s=get_settings().job_stale_after_s)
+        ids = jobs_service.requeue_stale(
+            db, stale_after_s=get_settings().job_stale_after_s, include_queued=_queue_is_empty()
+        )
     for job_id in ids:
         log.warning("re-queueing stale job %s", job_id)
         enqueue_process_video(job_id)

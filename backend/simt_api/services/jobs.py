@@ -192,16 +192,21 @@ def release_for_retry(db: Session, job_id: uuid.UUID, lease: uuid.UUID, reason: 
     job.heartbeat_at = now()
 
 
-def requeue_stale(db: Session, *, stale_after_s: float) -> list[uuid.UUID]:
+def requeue_stale(
+    db: Session, *, stale_after_s: float, include_queued: bool = True
+) -> list[uuid.UUID]:
     """Jobs whose worker vanished (no heartbeat) or whose message was lost go back to the queue.
 
+    ``include_queued`` re-sends stale *queued* jobs too; the caller passes it only when the broker
+    queue is empty (their message was lost), so a long backlog is not flooded with duplicates.
     Returns the ids to re-send. Safe to run from several workers at once (``SKIP LOCKED``).
     """
     cutoff = now() - timedelta(seconds=stale_after_s)
+    states = [JobState.running, JobState.queued] if include_queued else [JobState.running]
     jobs = db.execute(
         select(Job)
         .where(
-            Job.state.in_([JobState.running, JobState.queued]),
+            Job.state.in_(states),
             or_(Job.heartbeat_at.is_(None), Job.heartbeat_at < cutoff),
         )
         .with_for_update(skip_locked=True)
