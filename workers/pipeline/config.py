@@ -41,6 +41,13 @@ class EngineParams(BaseModel):
     )
     noise_memory_s: float = Field(600.0, ge=10.0, le=36000.0, description="decay of row statistics")
 
+    occluder_fill: bool = Field(
+        True,
+        description="fill thin blocks of motionless rows inside moving traffic (a pole or mast "
+        "arm hiding the road) from the rows around them",
+    )
+    occluder_max_rows: int = Field(16, ge=1, le=200, description="widest blind spot filled")
+
     # --- Algorithm 2: shadows -----------------------------------------------------------
     shadow_enabled: bool = True
     shadow_mean: float = Field(
@@ -49,7 +56,13 @@ class EngineParams(BaseModel):
     shadow_mean_ratio: float = Field(
         0.75, gt=0.0, le=1.0, description="shadow mean must also be below ratio * row background"
     )
-    shadow_floor_ratio: float = Field(0.3, ge=0.0, lt=1.0)
+    shadow_floor_ratio: float = Field(
+        0.45,
+        ge=0.0,
+        lt=1.0,
+        description="a cast shadow keeps about half of the pavement's light or more; uniform "
+        "areas darker than this ratio of the row background are dark vehicles",
+    )
     shadow_variance: float = Field(12.0, ge=0.0, le=10000.0)
     shadow_max_strand_frac: float = Field(
         0.5, ge=0.0, le=1.0, description="a strand with more shadow pixels is a dark vehicle"
@@ -99,6 +112,27 @@ class EngineParams(BaseModel):
     start_birth_s: float = Field(1.0, ge=0.0, le=60.0)
     confirm_frames: int = Field(5, ge=1, le=100)
     min_track_progress_frac: float = Field(0.25, ge=0.0, le=1.0)
+    min_headway_s: float = Field(
+        1.0,
+        ge=0.0,
+        le=5.0,
+        description="a track following another one of its scanline by less than this time "
+        "headway is an inner edge of that vehicle (0 disables)",
+    )
+    inner_own_frac: float = Field(
+        0.7,
+        ge=0.0,
+        le=1.0,
+        description="...and it was measured outside the leader's strand in less than this "
+        "fraction of its moving frames",
+    )
+    min_own_frac: float = Field(
+        0.0,
+        ge=0.0,
+        le=1.0,
+        description="a moving track must be measured outside its leader's strand at least "
+        "this often (else it is an inner edge of the leader)",
+    )
     exit_margin_px: float = Field(3.0, ge=0.0, le=100.0)
 
     # --- adjacent-lane de-duplication ---------------------------------------------------
@@ -108,6 +142,13 @@ class EngineParams(BaseModel):
     )
     dedup_lateral_frac: float = Field(
         0.08, gt=0.0, le=0.5, description="max gap between the two scanlines, of the diagonal"
+    )
+    dedup_rigid_frac: float = Field(
+        0.015,
+        gt=0.0,
+        le=0.5,
+        description="max standard deviation of the image offset between the locked fronts of "
+        "an invader and its vehicle (one rigid body), of the diagonal",
     )
     dedup_overlap: float = Field(0.8, gt=0.0, le=1.0)
     dedup_strength_ratio: float = Field(1.0, gt=0.0, le=1.0)

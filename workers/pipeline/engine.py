@@ -32,8 +32,10 @@ from pipeline.preprocess import (
     RowStats,
     apply_offsets,
     canny_both,
+    fill_rows,
     histogram_valleys,
     illumination_offsets,
+    occluded_rows,
     remove_shadows,
     replace_rows,
     row_histograms,
@@ -77,6 +79,9 @@ class EngineTrack:
         Strand evidence (detected rows x frames).
     exited : bool
         The front reached the scanline's last point.
+    own_frac : float
+        Fraction of its moving frames measured on a strand of its own (not inside the run of
+        the vehicle ahead).
     """
 
     scanline_id: str
@@ -88,6 +93,7 @@ class EngineTrack:
     strength: float
     exited: bool
     rows: F64 = field(repr=False)
+    own_frac: float = 1.0
 
 
 @dataclass
@@ -254,6 +260,11 @@ class ScanlineEngine:
             if level is None:
                 level = histogram_valleys(row_histograms(g, 4), p.bg_valley_frac, 1, 1)[0]
             g = apply_offsets(g, illumination_offsets(g, level))
+        # blind spots: rows hidden by a static occluder (pole, mast arm) cut every strand
+        if p.occluder_fill:
+            occ = occluded_rows(g, core, p.diff_dt, p.diff_threshold, p.occluder_max_rows)
+            if occ.any():
+                g = fill_rows(g, occ)
         # Algorithm 1: static noise
         edges, edges_d = canny_both(g, p.canny_low, p.canny_high)
         noise = static_noise_rows(
@@ -358,9 +369,12 @@ class ScanlineEngine:
                         strength=raw.strength,
                         exited=raw.exited,
                         rows=tj.rows,
+                        own_frac=raw.moving_own_frac,
                     )
                 )
         out = merge_duplicates(out, max(4.0, float(p.min_vehicle_px)), 0.8)
+        if p.min_headway_s > 0:
+            out = merge_inner_edges(out, p.min_headway_s * self.fps, 0.8, p.inner_own_frac)
         if p.dedup_enabled and len(self._lanes) > 1:
             diag = self._diagonal()
             out = deduplicate(
@@ -370,6 +384,7 @@ class ScanlineEngine:
                 p.dedup_lateral_frac * diag,
                 p.dedup_overlap,
                 p.dedup_strength_ratio,
+                p.dedup_rigid_frac * diag,
             )
         order = {ln.sl.id: i for i, ln in enumerate(self._lanes)}
         out.sort(key=lambda t: (order[t.scanline_id], int(t.frames[0])))
@@ -485,6 +500,79 @@ def merge_duplicates(
     return [t for k, t in enumerate(tracks) if not drop[k]]
 
 
+def _headway(lead: EngineTrack, fol: EngineTrack, a: int, b: int) -> F64:
+    """Frames after the leader's front the follower's front reaches the same rows.
+
+    Only frames ``a..b`` where the follower moves and the leader has already been at its row
+    are used; returns shape (n,).
+    """
+    fr = fol.rows[a - int(fol.frames[0]) : b - int(fol.frames[0]) + 1]
+    tf = np.arange(a, b + 1, dtype=np.float64)
+    mv = np.gradient(fr) > 0.3 if fr.size > 1 else np.zeros(fr.size, dtype=bool)
+    lr = np.maximum.accumulate(lead.rows)
+    lr = lr + 1e-6 * np.arange(lr.size)  # strictly increasing for the inverse
+    ok = mv & (fr >= lr[0]) & (fr <= lr[-1])
+    if not ok.any():
+        return np.zeros(0)
+    t_lead = np.interp(fr[ok], lr, lead.frames.astype(np.float64))
+    return np.asarray(tf[ok] - t_lead, dtype=np.float64)
+
+
+def merge_inner_edges(
+    tracks: list[EngineTrack], max_headway_frames: float, overlap: float, own_frac: float = 1.0
+) -> list[EngineTrack]:
+    """Drop tracks that follow another track of the same scanline too closely to be a car.
+
+    A vehicle that is long on the STmap (a tall vehicle in perspective, a bus) has inner edges
+    — windscreen, roof, trailer joints — that may be tracked as fronts of their own. Such a
+    second front reaches every row a fraction of a second after the real front, while a real
+    follower keeps a time headway of a second or more (no driver follows at less than
+    ``max_headway_frames``). A track whose median headway behind its leader, over the frames
+    where it moves, is below ``max_headway_frames`` and that was seen on a strand of its own
+    (outside the leader's run) in less than ``own_frac`` of its moving frames, is an inner edge
+    of the leader and dropped.
+
+    Parameters
+    ----------
+    tracks : list of EngineTrack
+    max_headway_frames : float
+    overlap : float
+        The two tracks must share this fraction of the shorter one's frames.
+    own_frac : float
+
+    Returns
+    -------
+    list of EngineTrack
+    """
+    by: dict[str, list[int]] = {}
+    for k, t in enumerate(tracks):
+        by.setdefault(t.scanline_id, []).append(k)
+    drop = np.zeros(len(tracks), dtype=bool)
+    for idx in by.values():
+        idx.sort(key=lambda k: int(tracks[k].frames[0]))
+        for ii, i in enumerate(idx):
+            for j in idx[ii + 1 :]:
+                ti, tj = tracks[i], tracks[j]
+                if tj.frames[0] > ti.frames[-1]:
+                    break
+                if drop[i] or drop[j]:
+                    continue
+                a = max(int(ti.frames[0]), int(tj.frames[0]))
+                b = min(int(ti.frames[-1]), int(tj.frames[-1]))
+                shorter = min(len(ti.frames), len(tj.frames))
+                if b - a + 1 < max(10, overlap * shorter):
+                    continue
+                ri = ti.rows[a - int(ti.frames[0]) : b - int(ti.frames[0]) + 1]
+                rj = tj.rows[a - int(tj.frames[0]) : b - int(tj.frames[0]) + 1]
+                lead, fol, kf = (ti, tj, j) if ri.mean() >= rj.mean() else (tj, ti, i)
+                if fol.own_frac >= own_frac:
+                    continue
+                h = _headway(lead, fol, a, b)
+                if h.size >= 10 and float(np.median(h)) < max_headway_frames:
+                    drop[kf] = True
+    return [t for k, t in enumerate(tracks) if not drop[k]]
+
+
 def _polyline_distance(pts: F64, poly: F64) -> F64:
     """Distance of points, shape (n, 2), to a polyline, shape (m, 2); returns shape (n,)."""
     a = poly[:-1][None, :, :]
@@ -504,6 +592,7 @@ def deduplicate(
     lateral_px: float,
     overlap: float,
     ratio: float,
+    rigid_px: float = math.inf,
 ) -> list[EngineTrack]:
     """Drop tracks that are another scanline's vehicle invading this scanline.
 
@@ -515,6 +604,10 @@ def deduplicate(
     sharing at least ``overlap`` of the shorter track) are one vehicle; the one with less
     strand evidence is dropped when its strength is at most ``ratio`` times the other's.
     Frames where both stand still are ignored: queues in parallel lanes wait side by side.
+    The two fronts of an invader belong to one rigid body, so their image offset barely
+    changes while it moves (standard deviation at most ``rigid_px``); two vehicles driving
+    side by side in parallel lanes — a platoon leaving a green light — drift relative to
+    each other and are both kept.
 
     Parameters
     ----------
@@ -524,6 +617,8 @@ def deduplicate(
     along_px, lateral_px : float
     overlap : float
     ratio : float
+    rigid_px : float
+        Largest standard deviation (pixels) of the image offset between locked fronts.
 
     Returns
     -------
@@ -564,6 +659,9 @@ def deduplicate(
             locked = (lat <= lateral_px) & (along <= along_px)
             if float(np.mean(locked)) < overlap:
                 continue
+            off = pi - pj
+            if float(np.hypot(*off.std(axis=0))) > rigid_px:
+                continue  # not one rigid body: two vehicles side by side
             weak, strong = (i, j) if ti.strength < tj.strength else (j, i)
             if tracks[weak].strength <= ratio * tracks[strong].strength:
                 drop[weak] = True

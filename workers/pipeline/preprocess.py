@@ -366,3 +366,97 @@ def remove_shadows(
     rep = np.broadcast_to(np.clip(level, 0, 255).astype(np.uint8)[:, None], g.shape)
     out[shadow] = rep[shadow]
     return out, shadow
+
+
+def occluded_rows(
+    g: U8,
+    cols: slice,
+    dt: int,
+    thrld: int,
+    max_rows: int,
+    ratio: float = 0.1,
+    min_activity: float = 0.004,
+) -> B:
+    """Rows hidden by a static occluder: blocks of motionless rows inside moving traffic.
+
+    A pole, a mast arm or a sign in front of the road hides the vehicles from a few
+    scanline pixels: those rows stay constant while the strands above and below them move,
+    so every strand is cut in two. A block of at most ``max_rows`` consecutive rows whose
+    motion (equation (2) with ``dt``/``thrld``) is below ``ratio`` times the motion of the
+    rows on both sides of it (each side at least ``min_activity``) is such a blind spot.
+    Queued vehicles are not: vehicles arrive at and leave their rows.
+
+    Parameters
+    ----------
+    g : ndarray of uint8, shape (L, T)
+    cols : slice
+        Columns to measure on (the window's core).
+    dt, thrld : int
+    max_rows : int
+    ratio, min_activity : float
+
+    Returns
+    -------
+    ndarray of bool, shape (L,)
+    """
+    sub = g[:, cols]
+    n = sub.shape[1]
+    out = np.zeros(g.shape[0], dtype=bool)
+    if n <= 2 * dt + 10 or g.shape[0] < 3:
+        return out
+    si = sub[:, ::2].astype(np.int16) if n > 400 else sub.astype(np.int16)
+    d = max(1, dt // 2) if n > 400 else dt
+    act = (np.abs(si[:, d:] - si[:, :-d]) >= thrld).mean(axis=1)
+    L = act.shape[0]
+    side = 2 * max_rows
+    low = act < min_activity
+    r = 0
+    while r < L:
+        if not low[r]:
+            r += 1
+            continue
+        r1 = r
+        while r1 < L and low[r1]:
+            r1 += 1
+        # block [r, r1)
+        if 0 < r and r1 < L and r1 - r <= max_rows:
+            above = act[max(0, r - side) : r]
+            below = act[r1 : min(L, r1 + side)]
+            a, b = float(np.median(above)), float(np.median(below))
+            blk = float(act[r:r1].max())
+            if min(a, b) >= min_activity and blk <= ratio * min(a, b):
+                out[r:r1] = True
+        r = r1
+    return out
+
+
+def fill_rows(g: U8, rows: B) -> U8:
+    """Fill blocks of ``rows`` by linear interpolation between the rows bounding each block.
+
+    Parameters
+    ----------
+    g : ndarray of uint8, shape (L, T)
+    rows : ndarray of bool, shape (L,)
+        Only blocks with a valid row on both sides are filled.
+
+    Returns
+    -------
+    ndarray of uint8, shape (L, T)
+    """
+    idx = np.flatnonzero(rows)
+    if idx.size == 0:
+        return g
+    out = g.copy()
+    L = g.shape[0]
+    starts = idx[np.r_[True, np.diff(idx) > 1]]
+    ends = idx[np.r_[np.diff(idx) > 1, True]] + 1
+    for a, b in zip(starts.tolist(), ends.tolist(), strict=True):
+        if a == 0 or b >= L:
+            continue
+        top = g[a - 1].astype(np.float32)
+        bot = g[b].astype(np.float32)
+        w = (np.arange(a, b, dtype=np.float32) - (a - 1)) / float(b - (a - 1))
+        out[a:b] = np.rint(top[None, :] * (1 - w[:, None]) + bot[None, :] * w[:, None]).astype(
+            np.uint8
+        )
+    return out

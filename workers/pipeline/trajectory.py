@@ -50,6 +50,7 @@ class _Track:
     det: list[bool] = field(default_factory=list)
     sup: list[bool] = field(default_factory=list)
     moving: list[bool] = field(default_factory=list)
+    own: list[bool] = field(default_factory=list)
     n_det: int = 0
     strength: float = 0.0
     rear: float = math.nan
@@ -92,6 +93,7 @@ class RawTrack:
     open_end: bool
     reason: str = ""
     moving_det_frac: float = 1.0
+    moving_own_frac: float = 1.0
 
 
 class Tracker:
@@ -252,6 +254,8 @@ class Tracker:
                 tr.det.append(True)
                 tr.sup.append(True)
                 tr.moving.append(tr.v > STOP_V)
+                # measured on a strand of its own, not inside the run of its leader's front
+                tr.own.append(leader_run < 0 or hold != leader_run)
             else:
                 supported = False
                 for j in range(nr):
@@ -277,6 +281,7 @@ class Tracker:
                 tr.det.append(False)
                 tr.sup.append(supported)
                 tr.moving.append(tr.v > STOP_V)
+                tr.own.append(False)
                 unsup = t - tr.last_support
                 if not confirmed:
                     if gap > 2 or t - tr.born > self.confirm_limit:
@@ -356,6 +361,7 @@ class Tracker:
                 tr.det.append(True)
                 tr.sup.append(True)
                 tr.moving.append(False)
+                tr.own.append(True)
                 self.active.append(tr)
                 if rear_most == math.inf:
                     rear_most = min((x.s for x in self.active if not stuck(x)), default=math.inf)
@@ -379,6 +385,7 @@ class Tracker:
                 rears=np.asarray(tr.rears[:last], dtype=np.float64),
                 det=det[:last],
                 moving_det_frac=_moving_det_frac(det, tr.moving),
+                moving_own_frac=_moving_det_frac(np.asarray(tr.own, dtype=bool), tr.moving),
                 strength=float(tr.strength),
                 exited=tr.exited,
                 start_born=tr.start_born,
@@ -400,6 +407,14 @@ def _moving_det_frac(det: npt.NDArray[np.bool_], moving: list[bool]) -> float:
     if mv.sum() < 10:
         return 1.0
     return float(det[mv].mean())
+
+
+def _moving_own_frac(det: npt.NDArray[np.bool_], own: list[bool], moving: list[bool]) -> float:
+    """Of the frames where the track moved and was measured, the fraction on its own strand."""
+    mv = np.asarray(moving, dtype=bool) & det
+    if mv.sum() < 10:
+        return 1.0
+    return float(np.asarray(own, dtype=bool)[mv].mean())
 
 
 @dataclass
@@ -501,6 +516,10 @@ def keep_track(raw: RawTrack, length: int, fps: float, params: EngineParams) -> 
         return False
     if raw.moving_det_frac < 0.25:
         # never seen on its own while moving: a second track on another vehicle's strand
+        return False
+    if raw.moving_own_frac < params.min_own_frac:
+        # its front moved inside its leader's strand nearly all the time: an inner edge of
+        # the leader (windscreen, roof, the body of a tall vehicle in perspective)
         return False
     prog = float(raw.fronts[raw.det].max() - raw.fronts[raw.det].min())
     if raw.exited or prog >= params.min_track_progress_frac * length:

@@ -1,0 +1,111 @@
+"""Failure modes of the scanline engine fixed on rendered scenes, on synthetic arrays."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from pipeline.engine import EngineTrack, deduplicate, merge_inner_edges
+from pipeline.preprocess import fill_rows, occluded_rows
+
+FPS = 30.0
+
+
+def _track(sid: str, f0: int, rows: np.ndarray, u: np.ndarray, v: np.ndarray) -> EngineTrack:
+    n = rows.size
+    return EngineTrack(
+        scanline_id=sid,
+        frames=np.arange(f0, f0 + n, dtype=np.int64),
+        s_px=rows.astype(np.float64),
+        u=u.astype(np.float64),
+        v=v.astype(np.float64),
+        rear_s_px=np.full(n, np.nan),
+        strength=float(n),
+        exited=True,
+        rows=rows.astype(np.float64),
+    )
+
+
+def test_occluder_rows_are_found_and_bridged() -> None:
+    """A pole hiding 8 rows cuts every strand; the blind rows are filled from their sides."""
+    rng = np.random.default_rng(1)
+    L, T = 200, 600
+    g = np.clip(110 + rng.normal(0, 2, (L, T)), 0, 255).astype(np.uint8)
+    for k in range(8):  # vehicles crossing the whole scanline
+        t0 = 20 + 70 * k
+        for t in range(t0, min(T, t0 + 80)):
+            front = int(3 * (t - t0))
+            g[max(0, front - 25) : min(L, front + 1), t] = 40
+    g[100:108] = np.clip(60 + rng.normal(0, 2, (8, T)), 0, 255).astype(np.uint8)  # the pole
+    occ = occluded_rows(g, slice(0, T), 2, 10, 16)
+    assert occ[100:108].all()
+    assert occ.sum() == 8
+    filled = fill_rows(g, occ)
+    # a vehicle's strand now runs through the blind rows
+    col = 20 + 70 * 3 + 40  # vehicle 3, front at row 120
+    assert (filled[95:115, col] < 80).all()
+    # an empty lane (no motion anywhere) or a wide static block is left alone
+    quiet = np.clip(110 + rng.normal(0, 2, (L, T)), 0, 255).astype(np.uint8)
+    assert not occluded_rows(quiet, slice(0, T), 2, 10, 16).any()
+    wide = g.copy()
+    wide[60:140] = 60
+    assert not occluded_rows(wide, slice(0, T), 2, 10, 16)[60:140].any()
+
+
+def test_inner_edge_of_a_long_vehicle_is_not_a_second_vehicle() -> None:
+    """A second front 0.3 s behind the first on the same strand is the same vehicle."""
+    t = np.arange(120, dtype=np.float64)
+    front = np.minimum(4.0 * t, 400.0)
+    inner = np.clip(4.0 * (t - 9), 0.0, 400.0)  # 9 frames = 0.3 s behind
+    follower = np.clip(4.0 * (t - 60), 0.0, 400.0)  # a real follower, 2 s behind
+    z = np.zeros_like(t)
+    a = _track("A", 0, front, z, z)
+    b = _track("A", 0, inner, z, z)
+    b.own_frac = 0.2  # measured inside the leader's run most of the time
+    c = _track("A", 0, follower, z, z)
+    c.own_frac = 0.2
+    out = merge_inner_edges([a, b, c], 1.0 * FPS, 0.8, 0.7)
+    assert [o.rows is a.rows or o.rows is c.rows for o in out] == [True, True]
+    # a close follower seen on a strand of its own is a real vehicle
+    b.own_frac = 1.0
+    assert len(merge_inner_edges([a, b, c], 1.0 * FPS, 0.8, 0.7)) == 3
+
+
+def test_side_by_side_platoon_is_not_deduplicated() -> None:
+    """Two vehicles leaving a green side by side drift apart: both are kept; a rigid invader
+    locked to its vehicle is dropped."""
+    n = 150
+    t = np.arange(n, dtype=np.float64)
+    poly_a = np.array([[100.0, 0.0], [100.0, 1000.0]])
+    poly_b = np.array([[160.0, 0.0], [160.0, 1000.0]])
+    sa = 0.02 * t**2  # accelerates from the stop line
+    sb = 0.03 * np.maximum(t - 15, 0) ** 2  # starts later, drifts by tens of pixels
+    a = _track("A", 0, sa, np.full(n, 100.0), sa)
+    b = _track("B", 0, sb, np.full(n, 160.0), sb)
+    b.strength = 0.5 * a.strength
+    polys = {"A": poly_a, "B": poly_b}
+    # both fronts stay within the along/lateral tolerances: only rigidity tells them apart
+    assert len(deduplicate([a, b], polys, 120.0, 120.0, 0.8, 1.0)) == 1
+    out = deduplicate([a, b], polys, 120.0, 120.0, 0.8, 1.0, 15.0)
+    assert len(out) == 2
+    # the invader: the top of vehicle A seen on B, a constant offset from A's front
+    inv = _track("B", 0, sa + 8, np.full(n, 160.0), sa + 8)
+    inv.strength = 0.5 * a.strength
+    out = deduplicate([a, inv], polys, 120.0, 120.0, 0.8, 1.0, 15.0)
+    assert len(out) == 1 and out[0].scanline_id == "A"
+
+
+def test_dark_vehicle_is_not_a_shadow() -> None:
+    """A cast shadow (~0.6 of the pavement) is removed; a dark car body (~0.3) is kept."""
+    from pipeline.config import EngineParams
+    from pipeline.preprocess import remove_shadows
+
+    p = EngineParams()
+    rng = np.random.default_rng(3)
+    g = np.clip(116 + rng.normal(0, 1, (60, 80)), 0, 255).astype(np.uint8)
+    g[10:25, 20:40] = 70  # cast shadow
+    g[35:50, 20:40] = 35  # dark vehicle body
+    level = np.full(60, 116, dtype=np.int64)
+    mean_max = p.shadow_mean_ratio * level.astype(np.float64)
+    _, shadow = remove_shadows(g, level, mean_max, p.shadow_variance, p.shadow_floor_ratio)
+    assert shadow[12:23, 22:38].all()
+    assert not shadow[37:48, 22:38].any()
