@@ -52,10 +52,16 @@ def portal(platform_env, finished_job, tmp_path_factory):
 def test_portal_draws_trajectories_in_chromium(portal, finished_job, tmp_path):
     if shutil.which("node") is None or not Path("/usr/bin/chromium").exists():
         pytest.fail("node and /usr/bin/chromium are needed (installed by .ci/run / make test)")
+    job = finished_job[0]
     shot = tmp_path / "portal.png"
     r = subprocess.run(
         ["node", str(REPO / "frontend" / "e2e" / "smoke.mjs")],
-        env={**os.environ, "SIMT_URL": portal, "SIMT_SCREENSHOT": str(shot)},
+        # open the portal on this job (other tests leave newer jobs, some legitimately empty)
+        env={
+            **os.environ,
+            "SIMT_URL": f"{portal}/?site={job['site_id']}&job={job['id']}",
+            "SIMT_SCREENSHOT": str(shot),
+        },
         capture_output=True,
         text=True,
         timeout=180,
@@ -64,4 +70,4 @@ def test_portal_draws_trajectories_in_chromium(portal, finished_job, tmp_path):
     assert r.returncode == 0, f"stdout:\n{r.stdout}\nstderr:\n{r.stderr}"
     assert shot.is_file() and shot.stat().st_size > 10_000
     result = json.loads(r.stdout.strip().splitlines()[-1])
-    assert result["tracks"] == finished_job[0]["track_count"] or result["tracks"] > 0
+    assert result["tracks"] == job["track_count"]
