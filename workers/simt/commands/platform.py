@@ -12,8 +12,9 @@ import time
 from pathlib import Path
 from typing import Any
 
-from simt_api.config import REPO_ROOT, get_settings
-
+# the settings module (pydantic-settings) is imported by the commands that need it, so that the
+# server-less commands (`simt process` …) do not pay for it at start-up
+REPO_ROOT = Path(__file__).resolve().parents[3]
 RUN_DIR = REPO_ROOT / ".simt" / "run"
 LOG_DIR = REPO_ROOT / ".simt" / "logs"
 DEMO_DIR = REPO_ROOT / ".simt" / "demo"
@@ -97,6 +98,8 @@ def ensure_database(url: str) -> bool:
 def alembic_config(url: str | None = None) -> Any:
     from alembic.config import Config
 
+    from simt_api.config import get_settings
+
     cfg = Config(str(REPO_ROOT / "alembic.ini"))
     cfg.set_main_option("script_location", str(REPO_ROOT / "migrations"))
     cfg.attributes["database_url"] = url or get_settings().database_url
@@ -112,6 +115,8 @@ def migrate(url: str, revision: str = "head", *, down: bool = False) -> None:
 
 
 def cmd_db(args: argparse.Namespace) -> int:
+    from simt_api.config import get_settings
+
     url = get_settings().database_url
     try:
         if args.action in ("create", "upgrade"):
@@ -325,6 +330,8 @@ def _site_lonlat(calib: dict[str, Any]) -> tuple[float, float]:
 
 
 def cmd_demo(args: argparse.Namespace) -> int:
+    from simt_api.config import get_settings
+
     settings = get_settings()
     simt = [sys.executable, "-m", "simt"]
     step = lambda msg: print(f"==> {msg}", flush=True)  # noqa: E731
