@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import math
 import os
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -457,6 +457,32 @@ def motion_direction(g: U8, mask: U8) -> tuple[float, float]:
     return float(-prod.sum()), float(np.abs(prod).sum())
 
 
+def _overlapping_pairs(
+    tracks: Sequence[EngineTrack], drop: npt.NDArray[np.bool_]
+) -> Iterator[tuple[int, int, int, int]]:
+    """Pairs ``(i, j, a, b)`` of tracks on the same scanline whose frames overlap in [a, b].
+
+    Tracks are visited in order of their first frame; pairs with a track already marked in
+    ``drop`` (which the caller updates while iterating) are skipped.
+    """
+    by: dict[str, list[int]] = {}
+    for k, t in enumerate(tracks):
+        by.setdefault(t.scanline_id, []).append(k)
+    for idx in by.values():
+        idx.sort(key=lambda k: int(tracks[k].frames[0]))
+        for ii, i in enumerate(idx):
+            ti = tracks[i]
+            for j in idx[ii + 1 :]:
+                tj = tracks[j]
+                if tj.frames[0] > ti.frames[-1]:
+                    break
+                if drop[i] or drop[j]:
+                    continue
+                a = max(int(ti.frames[0]), int(tj.frames[0]))
+                b = min(int(ti.frames[-1]), int(tj.frames[-1]))
+                yield i, j, a, b
+
+
 def merge_duplicates(
     tracks: list[EngineTrack], max_rows: float, overlap: float
 ) -> list[EngineTrack]:
@@ -474,29 +500,16 @@ def merge_duplicates(
     -------
     list of EngineTrack
     """
-    by: dict[str, list[int]] = {}
-    for k, t in enumerate(tracks):
-        by.setdefault(t.scanline_id, []).append(k)
     drop = np.zeros(len(tracks), dtype=bool)
-    for idx in by.values():
-        idx.sort(key=lambda k: int(tracks[k].frames[0]))
-        for ii, i in enumerate(idx):
-            ti = tracks[i]
-            for j in idx[ii + 1 :]:
-                tj = tracks[j]
-                if tj.frames[0] > ti.frames[-1]:
-                    break
-                if drop[i] or drop[j]:
-                    continue
-                a = max(int(ti.frames[0]), int(tj.frames[0]))
-                b = min(int(ti.frames[-1]), int(tj.frames[-1]))
-                shorter = min(len(ti.frames), len(tj.frames))
-                if b - a + 1 < overlap * shorter:
-                    continue
-                ri = ti.rows[a - int(ti.frames[0]) : b - int(ti.frames[0]) + 1]
-                rj = tj.rows[a - int(tj.frames[0]) : b - int(tj.frames[0]) + 1]
-                if float(np.mean(np.abs(ri - rj) <= max_rows)) * (b - a + 1) >= overlap * shorter:
-                    drop[i if ti.strength < tj.strength else j] = True
+    for i, j, a, b in _overlapping_pairs(tracks, drop):
+        ti, tj = tracks[i], tracks[j]
+        shorter = min(len(ti.frames), len(tj.frames))
+        if b - a + 1 < overlap * shorter:
+            continue
+        ri = ti.rows[a - int(ti.frames[0]) : b - int(ti.frames[0]) + 1]
+        rj = tj.rows[a - int(tj.frames[0]) : b - int(tj.frames[0]) + 1]
+        if float(np.mean(np.abs(ri - rj) <= max_rows)) * (b - a + 1) >= overlap * shorter:
+            drop[i if ti.strength < tj.strength else j] = True
     return [t for k, t in enumerate(tracks) if not drop[k]]
 
 
@@ -544,32 +557,20 @@ def merge_inner_edges(
     -------
     list of EngineTrack
     """
-    by: dict[str, list[int]] = {}
-    for k, t in enumerate(tracks):
-        by.setdefault(t.scanline_id, []).append(k)
     drop = np.zeros(len(tracks), dtype=bool)
-    for idx in by.values():
-        idx.sort(key=lambda k: int(tracks[k].frames[0]))
-        for ii, i in enumerate(idx):
-            for j in idx[ii + 1 :]:
-                ti, tj = tracks[i], tracks[j]
-                if tj.frames[0] > ti.frames[-1]:
-                    break
-                if drop[i] or drop[j]:
-                    continue
-                a = max(int(ti.frames[0]), int(tj.frames[0]))
-                b = min(int(ti.frames[-1]), int(tj.frames[-1]))
-                shorter = min(len(ti.frames), len(tj.frames))
-                if b - a + 1 < max(10, overlap * shorter):
-                    continue
-                ri = ti.rows[a - int(ti.frames[0]) : b - int(ti.frames[0]) + 1]
-                rj = tj.rows[a - int(tj.frames[0]) : b - int(tj.frames[0]) + 1]
-                lead, fol, kf = (ti, tj, j) if ri.mean() >= rj.mean() else (tj, ti, i)
-                if fol.own_frac >= own_frac:
-                    continue
-                h = _headway(lead, fol, a, b)
-                if h.size >= 10 and float(np.median(h)) < max_headway_frames:
-                    drop[kf] = True
+    for i, j, a, b in _overlapping_pairs(tracks, drop):
+        ti, tj = tracks[i], tracks[j]
+        shorter = min(len(ti.frames), len(tj.frames))
+        if b - a + 1 < max(10, overlap * shorter):
+            continue
+        ri = ti.rows[a - int(ti.frames[0]) : b - int(ti.frames[0]) + 1]
+        rj = tj.rows[a - int(tj.frames[0]) : b - int(tj.frames[0]) + 1]
+        lead, fol, kf = (ti, tj, j) if ri.mean() >= rj.mean() else (tj, ti, i)
+        if fol.own_frac >= own_frac:
+            continue
+        h = _headway(lead, fol, a, b)
+        if h.size >= 10 and float(np.median(h)) < max_headway_frames:
+            drop[kf] = True
     return [t for k, t in enumerate(tracks) if not drop[k]]
 
 
