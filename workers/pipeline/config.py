@@ -46,7 +46,7 @@ class EngineParams(BaseModel):
         description="fill thin blocks of motionless rows inside moving traffic (a pole or mast "
         "arm hiding the road) from the rows around them",
     )
-    occluder_max_rows: int = Field(16, ge=1, le=200, description="widest blind spot filled")
+    occluder_max_rows: int = Field(24, ge=1, le=200, description="widest blind spot filled")
 
     # --- Algorithm 2: shadows -----------------------------------------------------------
     shadow_enabled: bool = True

@@ -374,7 +374,7 @@ def occluded_rows(
     dt: int,
     thrld: int,
     max_rows: int,
-    ratio: float = 0.1,
+    ratio: float = 0.25,
     min_activity: float = 0.004,
 ) -> B:
     """Rows hidden by a static occluder: blocks of motionless rows inside moving traffic.
@@ -382,9 +382,12 @@ def occluded_rows(
     A pole, a mast arm or a sign in front of the road hides the vehicles from a few
     scanline pixels: those rows stay constant while the strands above and below them move,
     so every strand is cut in two. A block of at most ``max_rows`` consecutive rows whose
-    motion (equation (2) with ``dt``/``thrld``) is below ``ratio`` times the motion of the
-    rows on both sides of it (each side at least ``min_activity``) is such a blind spot.
-    Queued vehicles are not: vehicles arrive at and leave their rows.
+    motion (equation (2) with ``dt``/``thrld``) is below ``ratio`` times the scanline's median
+    row motion, and at most ``ratio`` times the motion of the rows on both sides of it (each
+    side at least ``min_activity``), is such a blind spot. The occluder's own edges and people
+    passing in front of it leave it a little motion, so "motionless" is relative. Queued
+    vehicles are not blind spots: vehicles arrive at and leave their rows, and a queue is
+    longer than ``max_rows``.
 
     Parameters
     ----------
@@ -409,7 +412,7 @@ def occluded_rows(
     act = (np.abs(si[:, d:] - si[:, :-d]) >= thrld).mean(axis=1)
     L = act.shape[0]
     side = 2 * max_rows
-    low = act < min_activity
+    low = act < max(min_activity, ratio * float(np.median(act)))
     r = 0
     while r < L:
         if not low[r]:
@@ -423,9 +426,10 @@ def occluded_rows(
             above = act[max(0, r - side) : r]
             below = act[r1 : min(L, r1 + side)]
             a, b = float(np.median(above)), float(np.median(below))
-            blk = float(act[r:r1].max())
+            blk = float(np.median(act[r:r1]))
             if min(a, b) >= min_activity and blk <= ratio * min(a, b):
-                out[r:r1] = True
+                # the occluder's blurred border rows are half hidden too
+                out[max(1, r - 2) : min(L - 1, r1 + 2)] = True
         r = r1
     return out
 

@@ -38,7 +38,8 @@ def test_occluder_rows_are_found_and_bridged() -> None:
     g[100:108] = np.clip(60 + rng.normal(0, 2, (8, T)), 0, 255).astype(np.uint8)  # the pole
     occ = occluded_rows(g, slice(0, T), 2, 10, 16)
     assert occ[100:108].all()
-    assert occ.sum() == 8
+    # with its two half-hidden border rows on each side, nothing else
+    assert occ[98:110].all() and occ.sum() == 12
     filled = fill_rows(g, occ)
     # a vehicle's strand now runs through the blind rows
     col = 20 + 70 * 3 + 40  # vehicle 3, front at row 120
