@@ -134,6 +134,11 @@ class EngineParams(BaseModel):
         "this often (else it is an inner edge of the leader)",
     )
     exit_margin_px: float = Field(3.0, ge=0.0, le=100.0)
+    edge_fronts: bool = Field(
+        True,
+        description="Canny edges inside a strand are candidate fronts of a vehicle hidden in "
+        "the strand of the one ahead (touching strands in dense platoons)",
+    )
 
     # --- adjacent-lane de-duplication ---------------------------------------------------
     dedup_enabled: bool = True

@@ -326,6 +326,8 @@ class ScanlineEngine:
             }
         col, st, en = column_runs(mask[:, core], min_len=2)
         fine_mask = fine_strands(colour[:, core], motion[:, core], mask[:, core])
+        if p.edge_fronts:
+            fine_mask = np.where(edges[:, core] > 0, np.uint8(0), fine_mask)
         fine = column_runs(fine_mask, min_len=p.min_vehicle_px)
         ln.tracker.step_block(win.core_start, n_core, col, st, en, fine)
 
