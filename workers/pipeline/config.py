@@ -134,6 +134,11 @@ class EngineParams(BaseModel):
         "this often (else it is an inner edge of the leader)",
     )
     exit_margin_px: float = Field(3.0, ge=0.0, le=100.0)
+    late_births: bool = Field(
+        True,
+        description="a moving strand nobody claims may start a track beyond the birth zone "
+        "(its front was lost in clutter near the entry)",
+    )
     edge_fronts: bool = Field(
         True,
         description="Canny edges inside a strand are candidate fronts of a vehicle hidden in "

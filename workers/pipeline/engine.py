@@ -23,6 +23,7 @@ import os
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
 
+import cv2
 import numpy as np
 import numpy.typing as npt
 
@@ -326,10 +327,20 @@ class ScanlineEngine:
             }
         col, st, en = column_runs(mask[:, core], min_len=2)
         fine_mask = fine_strands(colour[:, core], motion[:, core], mask[:, core])
-        if p.edge_fronts:
-            fine_mask = np.where(edges[:, core] > 0, np.uint8(0), fine_mask)
         fine = column_runs(fine_mask, min_len=p.min_vehicle_px)
-        ln.tracker.step_block(win.core_start, n_core, col, st, en, fine)
+        edge_runs = (
+            column_runs(
+                np.where(edges[:, core] > 0, np.uint8(0), fine_mask), min_len=p.min_vehicle_px
+            )
+            if p.edge_fronts
+            else None
+        )
+        up = (
+            runs_reaching(mask[:, core], col, st, ln.tracker.birth_zone)
+            if p.late_births
+            else None
+        )
+        ln.tracker.step_block(win.core_start, n_core, col, st, en, fine, up, edge_runs)
 
     # ------------------------------------------------------------------------------------
     def finish(self) -> list[EngineTrack]:
@@ -428,6 +439,28 @@ class ScanlineEngine:
             ln.sl.id: (ln.motion_fwd / ln.motion_abs if ln.motion_abs > 0 else None)
             for ln in self._lanes
         }
+
+
+def runs_reaching(mask: U8, col: I64, start: I64, zone: float) -> npt.NDArray[np.bool_]:
+    """Per run of ``mask``: does its connected strand reach rows ``<= zone``?
+
+    Parameters
+    ----------
+    mask : ndarray of uint8, shape (L, T)
+    col, start : ndarray of int64, shape (R,)
+        Runs of ``mask`` (:func:`pipeline.strands.column_runs`).
+    zone : float
+        Last row of the birth zone.
+
+    Returns
+    -------
+    ndarray of bool, shape (R,)
+    """
+    if col.size == 0:
+        return np.zeros(0, dtype=bool)
+    _, lab, stats, _ = cv2.connectedComponentsWithStats(np.ascontiguousarray(mask), connectivity=8)
+    top = stats[:, cv2.CC_STAT_TOP]
+    return np.asarray(top[lab[start, col]] <= zone, dtype=bool)
 
 
 def motion_direction(g: U8, mask: U8) -> tuple[float, float]:

@@ -59,6 +59,7 @@ class _Track:
     confirmed: bool = False
     s_birth: float = 0.0
     reason: str = ""
+    late: bool = False
 
 
 @dataclass
@@ -94,6 +95,7 @@ class RawTrack:
     reason: str = ""
     moving_det_frac: float = 1.0
     moving_own_frac: float = 1.0
+    late: bool = False
 
 
 class Tracker:
@@ -132,6 +134,8 @@ class Tracker:
         start: I64,
         end: I64,
         fine: tuple[I64, I64, I64] | None = None,
+        upstream: npt.NDArray[np.bool_] | None = None,
+        edge_runs: tuple[I64, I64, I64] | None = None,
     ) -> None:
         """Consume ``ncols`` consecutive STmap columns.
 
@@ -145,6 +149,13 @@ class Tracker:
         fine : (col, start, end), optional
             Runs of a less merged mask; their ends are extra front candidates for tracks
             whose front is hidden inside a run (touching strands of queued vehicles).
+        upstream : ndarray of bool, shape (R,), optional
+            Per run: its strand (connected blob) reaches back into the birth zone. Only such
+            runs may start a track beyond the birth zone (a vehicle that came out of clutter
+            near the entry, not a vehicle crossing the scanline).
+        edge_runs : (col, start, end), optional
+            Runs of the less merged mask cut at Canny edges: their ends are further front
+            candidates for moving tracks (a follower's front edge inside a merged platoon).
         """
         bounds = np.searchsorted(col, np.arange(ncols + 1)).tolist()
         st_all = start.tolist()
@@ -152,14 +163,28 @@ class Tracker:
         if fine is not None:
             fb = np.searchsorted(fine[0], np.arange(ncols + 1)).tolist()
             fe_all = fine[2].tolist()
+        up_all = upstream.tolist() if upstream is not None else None
+        if edge_runs is not None:
+            eb = np.searchsorted(edge_runs[0], np.arange(ncols + 1)).tolist()
+            ee_all = edge_runs[2].tolist()
         for c in range(ncols):
             i0, i1 = bounds[c], bounds[c + 1]
             if i0 == i1 and not self.active:
                 continue
             fe = fe_all[fb[c] : fb[c + 1]] if fine is not None else []
-            self._step(frame0 + c, st_all[i0:i1], en_all[i0:i1], fe)
+            up = up_all[i0:i1] if up_all is not None else None
+            ee = ee_all[eb[c] : eb[c + 1]] if edge_runs is not None else []
+            self._step(frame0 + c, st_all[i0:i1], en_all[i0:i1], fe, up, ee)
 
-    def _step(self, t: int, st: list[int], en: list[int], fe: list[int] | None = None) -> None:
+    def _step(
+        self,
+        t: int,
+        st: list[int],
+        en: list[int],
+        fe: list[int] | None = None,
+        up: list[bool] | None = None,
+        ee: list[int] | None = None,
+    ) -> None:
         p = self.p
         nr = len(st)
         taken = [False] * nr
@@ -190,7 +215,7 @@ class Tracker:
                 # a new vehicle must move (it is entering), or be there from the start
                 tr.confirmed = tr.start_born or tr.s - tr.s_birth >= max(
                     MIN_BIRTH_PROGRESS, p.min_vehicle_px
-                )
+                ) * (2 if tr.late else 1)
             confirmed = tr.confirmed
             gap = t - tr.last_det
             pred = tr.s + tr.v
@@ -213,9 +238,11 @@ class Tracker:
             merged = False
             hold = best
             meas_fine = math.nan
-            if best < 0 and fe and confirmed:
+            if best < 0 and confirmed and (fe or ee):
                 bd = math.inf
-                for e in fe:
+                # edge fronts only while moving: a halted follower would take the inner
+                # edges of its leader driving off
+                for e in fe if tr.halted or not ee else [*fe, *ee]:
                     if lo <= e <= hi and abs(e - pred) < bd and e < leader_limit:
                         meas_fine, bd = float(e), abs(e - pred)
             if best >= 0 or not math.isnan(meas_fine):
@@ -329,13 +356,31 @@ class Tracker:
                 a, e = st[j], en[j]
                 if e - a + 1 < p.min_vehicle_px or e >= self.exit_row:
                     continue
+                late = False
                 if not start_phase and e > zone:
-                    continue
+                    # a clean strand nobody claims, downstream of the birth zone: a vehicle
+                    # whose front was lost in the clutter near the entry (a discharging queue)
+                    if not (
+                        up is not None and up[j] and e - a + 1 >= 2 * p.min_vehicle_px
+                    ):
+                        continue
+                    # clear of the vehicle ahead (an inner part of its body is no vehicle)
+                    ahead = min((tr.s for tr in self.active if tr.s > e), default=math.inf)
+                    if ahead - e < max(4 * p.min_vehicle_px, 0.1 * self.L):
+                        continue
+                    # and of any track right behind it (its own, lost in clutter)
+                    if any(a - 2 * p.min_vehicle_px <= tr.s < a for tr in self.active):
+                        continue
+                    late = True
                 if rear_most == math.inf:
                     rear_most = min((tr.s for tr in self.active if not stuck(tr)), default=math.inf)
                 if any(a - 2 <= tr.s <= e + 2 for tr in self.active):
                     continue
-                if not start_phase and (e > self.birth_zone or e >= rear_most - p.min_vehicle_px):
+                if (
+                    not start_phase
+                    and not late
+                    and (e > self.birth_zone or e >= rear_most - p.min_vehicle_px)
+                ):
                     continue
                 # tracks stuck behind the new strand near the entry, which never moved, were
                 # fragments of it (its shadow, or its body seen before its front)
@@ -350,6 +395,7 @@ class Tracker:
                     last_support=t,
                     start_born=start_phase,
                     s_birth=float(e),
+                    late=late,
                 )
                 self._next += 1
                 tr.n_det = 1
@@ -391,15 +437,107 @@ class Tracker:
                 start_born=tr.start_born,
                 open_end=open_end,
                 reason=tr.reason or ("end-of-video" if open_end else ""),
+                late=tr.late,
             )
         )
 
     def finish(self) -> list[RawTrack]:
-        """End of video: close every active track and return all finished tracks."""
+        """End of video: close every active track and return all finished tracks.
+
+        Tracks born beyond the birth zone are joined to the lost track of their vehicle
+        (:func:`join_fragments`).
+        """
         for tr in self.active:
             self._finish(tr, open_end=True)
         self.active = []
+        self.finished = join_fragments(self.finished, self.p.vmax_px_per_frame, self.max_stop)
         return self.finished
+
+
+def join_fragments(raws: list[RawTrack], vmax: float, max_gap: int) -> list[RawTrack]:
+    """Join each late-born track to the lost track its vehicle had upstream, or drop it.
+
+    A vehicle lost in clutter near the entry (a discharging queue, a merged platoon) comes
+    out downstream as a clean strand that starts a *late* track. Its earlier track ended
+    without exiting, upstream of the late track's start and at most ``max_gap`` frames
+    before it, reachable at ``vmax`` px/frame. Vehicles keep their order in a lane, so late
+    tracks are taken in order of birth and each takes the unjoined candidate furthest
+    downstream. The joined track keeps the earlier part up to its last detection before the
+    late track starts, bridges the gap linearly, then follows the late track. A late track
+    with no such predecessor is dropped (a blob crossing the scanline, a part of a body).
+
+    Parameters
+    ----------
+    raws : list of RawTrack
+    vmax : float
+        Largest plausible front speed, px/frame.
+    max_gap : int
+        Frames between the end of the earlier part and the late start.
+
+    Returns
+    -------
+    list of RawTrack
+    """
+    late = sorted((r for r in raws if r.late), key=lambda r: int(r.frames[0]))
+    if not late:
+        return raws
+    used: set[int] = set()
+    out_ids: dict[int, RawTrack] = {r.tid: r for r in raws}
+    for b in late:
+        f0, s0 = int(b.frames[0]), float(b.fronts[0])
+        best: RawTrack | None = None
+        best_s = -math.inf
+        for a in out_ids.values():
+            if a.late or a.exited or a.tid in used or a.tid == b.tid:
+                continue
+            det = np.flatnonzero(a.det)
+            if det.size == 0 or int(a.frames[det[-1]]) >= f0 + 3:
+                continue  # still seen while the late track runs: another vehicle
+            det = np.flatnonzero(a.det & (a.frames < f0))
+            if det.size == 0:
+                continue
+            i = int(det[-1])
+            fa, sa = int(a.frames[i]), float(a.fronts[i])
+            if not (f0 - max_gap <= fa < f0 and sa <= s0 + 2.0):
+                continue
+            if s0 - sa > vmax * (f0 - fa) + 10.0:
+                continue
+            if sa > best_s:
+                best, best_s = a, sa
+        if best is None:
+            # no lost vehicle to continue: a blob crossing the scanline or a part of a body
+            out_ids.pop(b.tid)
+            continue
+        used.add(best.tid)
+        out_ids.pop(b.tid)
+        out_ids[best.tid] = _join(best, b)
+    return list(out_ids.values())
+
+
+def _join(a: RawTrack, b: RawTrack) -> RawTrack:
+    f0 = int(b.frames[0])
+    det = np.flatnonzero(a.det & (a.frames < f0))
+    k = int(det[-1]) + 1
+    fa, sa = int(a.frames[k - 1]), float(a.fronts[k - 1])
+    gap = np.arange(fa + 1, f0, dtype=np.int64)
+    w = (gap - fa) / max(1, f0 - fa)
+    s_gap = sa + w * (float(b.fronts[0]) - sa)
+    n_a, n_b = k, b.frames.size
+    return RawTrack(
+        tid=a.tid,
+        frames=np.concatenate([a.frames[:k], gap, b.frames]),
+        fronts=np.concatenate([a.fronts[:k], s_gap, b.fronts]),
+        rears=np.concatenate([a.rears[:k], np.full(gap.size, np.nan), b.rears]),
+        det=np.concatenate([a.det[:k], np.zeros(gap.size, dtype=bool), b.det]),
+        strength=a.strength + b.strength,
+        exited=b.exited,
+        start_born=a.start_born,
+        open_end=b.open_end,
+        reason=f"{a.reason}+{b.reason}",
+        moving_det_frac=(a.moving_det_frac * n_a + b.moving_det_frac * n_b) / (n_a + n_b),
+        moving_own_frac=(a.moving_own_frac * n_a + b.moving_own_frac * n_b) / (n_a + n_b),
+        late=False,
+    )
 
 
 def _moving_det_frac(det: npt.NDArray[np.bool_], moving: list[bool]) -> float:
