@@ -242,7 +242,7 @@ class Tracker:
                 bd = math.inf
                 # edge fronts only while moving: a halted follower would take the inner
                 # edges of its leader driving off
-                for e in fe if tr.halted or not ee else [*fe, *ee]:
+                for e in (fe or []) if tr.halted or not ee else [*(fe or []), *ee]:
                     if lo <= e <= hi and abs(e - pred) < bd and e < leader_limit:
                         meas_fine, bd = float(e), abs(e - pred)
             if best >= 0 or not math.isnan(meas_fine):

@@ -4,8 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from pipeline.engine import EngineTrack, deduplicate, merge_inner_edges
+from pipeline.engine import EngineTrack, deduplicate, merge_inner_edges, runs_reaching
 from pipeline.preprocess import fill_rows, occluded_rows
+from pipeline.strands import column_runs
+from pipeline.trajectory import RawTrack, join_fragments
 
 FPS = 30.0
 
@@ -50,6 +52,69 @@ def test_occluder_rows_are_found_and_bridged() -> None:
     wide = g.copy()
     wide[60:140] = 60
     assert not occluded_rows(wide, slice(0, T), 2, 10, 16)[60:140].any()
+
+
+def test_a_wide_pole_with_people_passing_in_front_is_still_a_blind_spot() -> None:
+    """20 hidden rows that keep a little motion (its edges, pedestrians) are filled too."""
+    rng = np.random.default_rng(2)
+    L, T = 400, 900
+    g = np.clip(110 + rng.normal(0, 2, (L, T)), 0, 255).astype(np.uint8)
+    for k in range(11):
+        t0 = 20 + 80 * k
+        for t in range(t0, min(T, t0 + 90)):
+            front = int(5 * (t - t0))
+            g[max(0, front - 30) : min(L, front + 1), t] = 45
+    g[170:190] = 55
+    flick = rng.random((20, T)) < 0.006  # a pedestrian now and then
+    g[170:190][flick] = 200
+    occ = occluded_rows(g, slice(0, T), 2, 10, 24)
+    assert occ[170:190].all() and not occ[:160].any() and not occ[200:].any()
+
+
+def _raw(tid: int, f0: int, fronts: np.ndarray, *, late: bool = False, exited: bool = False) -> RawTrack:
+    n = fronts.size
+    return RawTrack(
+        tid=tid,
+        frames=np.arange(f0, f0 + n, dtype=np.int64),
+        fronts=fronts.astype(np.float64),
+        rears=np.full(n, np.nan),
+        det=np.ones(n, dtype=bool),
+        strength=float(n),
+        exited=exited,
+        start_born=False,
+        open_end=False,
+        late=late,
+    )
+
+
+def test_late_track_continues_the_lost_track_of_its_vehicle() -> None:
+    """Lost at row 120 in clutter, found again at row 160 20 frames later: one vehicle."""
+    lost = _raw(1, 0, np.linspace(0, 120, 60))
+    late = _raw(2, 80, np.linspace(160, 399, 60), late=True, exited=True)
+    other = _raw(3, 0, np.linspace(0, 399, 100), exited=True)  # exited: never a candidate
+    out = join_fragments([lost, late, other], vmax=20.0, max_gap=300)
+    assert sorted(r.tid for r in out) == [1, 3]
+    joined = next(r for r in out if r.tid == 1)
+    assert joined.exited and joined.frames[0] == 0 and joined.frames[-1] == 139
+    assert np.all(np.diff(joined.frames) == 1) and np.all(np.diff(joined.fronts) >= 0)
+    assert not joined.det[60:80].any()  # the bridged gap is not a measurement
+
+
+def test_late_track_without_a_lost_predecessor_is_dropped() -> None:
+    """A strand starting mid-scanline while the only upstream track is still seen."""
+    alive = _raw(1, 0, np.full(300, 50.0))  # waiting, seen until frame 299
+    late = _raw(2, 100, np.linspace(200, 399, 40), late=True, exited=True)
+    out = join_fragments([alive, late], vmax=20.0, max_gap=300)
+    assert [r.tid for r in out] == [1] and out[0].frames.size == 300
+
+
+def test_runs_reaching_the_birth_zone() -> None:
+    m = np.zeros((100, 50), dtype=np.uint8)
+    m[5:60, 10:20] = 255  # strand from the entry
+    m[70:90, 30:35] = 255  # blob crossing the scanline downstream
+    col, st, _ = column_runs(m, min_len=2)
+    up = runs_reaching(m, col, st, zone=30)
+    assert up[(col >= 10) & (col < 20)].all() and not up[col >= 30].any()
 
 
 def test_inner_edge_of_a_long_vehicle_is_not_a_second_vehicle() -> None:
