@@ -33,6 +33,11 @@ def main() -> int:
     ap.add_argument("--size", default="1280x720")
     ap.add_argument("--work", type=Path, default=None, help="keep scenes here (default: a temp dir)")
     ap.add_argument("--json", type=Path, default=None, help="write the results here")
+    ap.add_argument(
+        "--reuse",
+        action="store_true",
+        help="keep scenes already rendered in --work (same seed, seconds and size)",
+    )
     args = ap.parse_args()
 
     simt = [sys.executable, "-m", "simt"]
@@ -42,7 +47,8 @@ def main() -> int:
     for seed in args.seeds:
         scene = work / f"seed{seed}"
         t0 = time.perf_counter()
-        run([*simt, "synth", str(scene), "--seed", str(seed), "--seconds", str(args.seconds), "--size", args.size])
+        if not (args.reuse and (scene / "video.mp4").is_file()):
+            run([*simt, "synth", str(scene), "--seed", str(seed), "--seconds", str(args.seconds), "--size", args.size])  # fmt: skip
         t1 = time.perf_counter()
         run([*simt, "process", str(scene / "video.mp4"), "--scanlines", str(scene / "scanlines.json"),
              "--calibration", str(scene / "camera.json"), "--out", str(scene / "run")])  # fmt: skip

@@ -502,6 +502,8 @@ def join_fragments(raws: list[RawTrack], vmax: float, max_gap: int) -> list[RawT
                 continue
             if s0 - sa > vmax * (f0 - fa) + 10.0:
                 continue
+            if _crosses_others(fa, sa, f0, s0, [c for c in out_ids.values() if c not in (a, b)]):
+                continue  # another vehicle passes between: order would be broken
             if sa > best_s:
                 best, best_s = a, sa
         if best is None:
@@ -512,6 +514,22 @@ def join_fragments(raws: list[RawTrack], vmax: float, max_gap: int) -> list[RawT
         out_ids.pop(b.tid)
         out_ids[best.tid] = _join(best, b)
     return list(out_ids.values())
+
+
+def _crosses_others(fa: int, sa: float, f0: int, s0: float, others: list[RawTrack]) -> bool:
+    """Does any other track cross the straight bridge from ``(fa, sa)`` to ``(f0, s0)``?"""
+    margin = 2.0
+    for c in others:
+        if c.frames[0] > f0 or c.frames[-1] < fa:
+            continue
+        sel = (c.frames >= fa) & (c.frames <= f0)
+        if not sel.any():
+            continue
+        fr = c.frames[sel]
+        d = c.fronts[sel] - (sa + (fr - fa) / max(1, f0 - fa) * (s0 - sa))
+        if d.min() < -margin and d.max() > margin:
+            return True
+    return False
 
 
 def _join(a: RawTrack, b: RawTrack) -> RawTrack:
