@@ -47,6 +47,12 @@ class EngineParams(BaseModel):
         "arm hiding the road) from the rows around them",
     )
     occluder_max_rows: int = Field(24, ge=1, le=200, description="widest blind spot filled")
+    occluder_max_frac: float = Field(
+        0.05,
+        ge=0.0,
+        le=0.5,
+        description="... or this fraction of the scanline, when wider (a pole near the camera)",
+    )
 
     # --- Algorithm 2: shadows -----------------------------------------------------------
     shadow_enabled: bool = True

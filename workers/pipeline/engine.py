@@ -263,7 +263,8 @@ class ScanlineEngine:
             g = apply_offsets(g, illumination_offsets(g, level))
         # blind spots: rows hidden by a static occluder (pole, mast arm) cut every strand
         if p.occluder_fill:
-            occ = occluded_rows(g, core, p.diff_dt, p.diff_threshold, p.occluder_max_rows)
+            widest = max(p.occluder_max_rows, round(p.occluder_max_frac * ln.length))
+            occ = occluded_rows(g, core, p.diff_dt, p.diff_threshold, widest)
             if occ.any():
                 g = fill_rows(g, occ)
         # Algorithm 1: static noise
