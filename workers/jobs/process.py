@@ -140,11 +140,14 @@ def process_video(
 
     with VideoReader(path) as reader:
         fps = reader.fps
-        engine = ScanlineEngine(scanlines, fps, (reader.width, reader.height), params)
+        engine = ScanlineEngine(
+            scanlines, fps, (reader.width, reader.height), params, reader.expected_frames or None
+        )
         expected = max(reader.expected_frames, 1)
         report(0.0, "decode")
         step = max(1, round(fps))  # progress about once per second of video
-        for n, samples in enumerate(reader.iter_samples(engine.pixel_uv), start=1):
+        # decode ahead while a time window is analysed (samples only: 512 x P bytes)
+        for n, samples in enumerate(reader.iter_samples(engine.pixel_uv, prefetch=512), start=1):
             analysed = engine.push(samples)
             if analysed or n % step == 0:
                 report(0.9 * min(n / expected, 1.0), "decode")

@@ -150,13 +150,19 @@ class VideoReader:
                 f"{exp} announced frames"
             )
 
-    def iter_samples(self, uv: npt.NDArray[np.integer[Any]]) -> Iterator[npt.NDArray[np.uint8]]:
+    def iter_samples(
+        self, uv: npt.NDArray[np.integer[Any]], prefetch: int = 0
+    ) -> Iterator[npt.NDArray[np.uint8]]:
         """Decode every frame once and yield the luma values at the given pixels.
 
         Parameters
         ----------
         uv : ndarray of int, shape (P, 2)
             ``(u, v)`` pixel coordinates (all scanlines concatenated).
+        prefetch : int
+            When positive, decoding runs in a background thread up to this many frames
+            ahead of the consumer, so the decoder keeps going while the consumer analyses
+            a time window (only the samples are queued: ``prefetch * P`` bytes).
 
         Yields
         ------
@@ -168,6 +174,9 @@ class VideoReader:
         VideoError
             Decoding error, no frame at all, or fewer frames than announced (truncated).
         """
+        if prefetch > 0:
+            yield from _prefetched(self.iter_samples(uv), prefetch)
+            return
         uv = np.asarray(uv, dtype=np.int64)
         if uv.ndim != 2 or uv.shape[1] != 2:
             raise ValueError("uv must have shape (P, 2)")
@@ -230,3 +239,44 @@ def probe(path: Path | str) -> dict[str, Any]:
             "expected_frames": r.expected_frames,
             "codec": r.codec,
         }
+
+
+_END = object()
+
+
+def _prefetched(it: Iterator[Any], depth: int) -> Iterator[Any]:
+    """Run ``it`` in a daemon thread, ``depth`` items ahead; re-raise its errors here."""
+    import queue
+    import threading
+
+    q: queue.Queue[Any] = queue.Queue(maxsize=depth)
+    stop = threading.Event()
+
+    def produce() -> None:
+        try:
+            for item in it:
+                while not stop.is_set():
+                    try:
+                        q.put(item, timeout=0.1)
+                        break
+                    except queue.Full:
+                        continue
+                if stop.is_set():
+                    return
+            q.put(_END)
+        except BaseException as exc:  # forwarded to the consumer
+            q.put(exc)
+
+    th = threading.Thread(target=produce, name="simt-decode", daemon=True)
+    th.start()
+    try:
+        while True:
+            item = q.get()
+            if item is _END:
+                return
+            if isinstance(item, BaseException):
+                raise item
+            yield item
+    finally:
+        stop.set()
+        th.join(timeout=5.0)

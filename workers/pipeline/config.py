@@ -21,6 +21,15 @@ class EngineParams(BaseModel):
 
     # --- time windows -------------------------------------------------------------------
     window_s: float = Field(120.0, ge=5.0, le=600.0, description="core length of a time window")
+    window_splits: int = Field(
+        1,
+        ge=1,
+        le=20,
+        description="a clip of known length is cut into at least this many windows, so the first "
+        "ones are analysed while decoding (faster on short clips, but each window boundary costs "
+        "accuracy: 3 windows on 90 s scenes lost 6 points of time accuracy)",
+    )
+    min_window_s: float = Field(10.0, ge=2.0, le=600.0, description="... each at least this long")
 
     # --- Algorithm 1: static noise ------------------------------------------------------
     canny_low: int = Field(40, ge=1, le=500)

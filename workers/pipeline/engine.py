@@ -124,6 +124,9 @@ class ScanlineEngine:
     frame_size : (w, h), optional
         When given, every scanline pixel must lie inside the frame.
     params : EngineParams, optional
+    expected_frames : int, optional
+        Frames the video announces: a short clip is cut into ``window_splits`` windows of at
+        least ``min_window_s`` (see :class:`~pipeline.config.EngineParams`).
 
     Raises
     ------
@@ -139,6 +142,7 @@ class ScanlineEngine:
         fps: float,
         frame_size: tuple[int, int] | None = None,
         params: EngineParams | None = None,
+        expected_frames: int | None = None,
     ) -> None:
         if not scanlines:
             raise ScanlineError("at least one scanline is needed")
@@ -183,6 +187,11 @@ class ScanlineEngine:
         self._lanes = lanes
         self.pixel_uv: I64 = np.concatenate(uv, axis=0)
         self.core = max(1, round(p.window_s * fps))
+        if expected_frames and p.window_splits > 1:
+            # a clip shorter than a few windows is cut into `window_splits` windows, so the
+            # first ones are analysed while the decoder still runs (not all after it)
+            short = max(round(p.min_window_s * fps), math.ceil(expected_frames / p.window_splits))
+            self.core = max(1, min(self.core, short))
         self.crossing_frames = round(p.crossing_max_s * fps)
         self.margin = max(16, self.crossing_frames + 8)
         self._buf = WindowBuffer(int(self.pixel_uv.shape[0]), self.core, self.margin)
