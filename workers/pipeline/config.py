@@ -118,6 +118,13 @@ class EngineParams(BaseModel):
     gate_back_px: float = Field(8.0, ge=0.0, le=200.0)
     gate_fwd_px: float = Field(16.0, ge=0.0, le=200.0)
     track_beta: float = Field(0.15, gt=0.0, le=1.0, description="velocity gain of the tracker")
+    max_decel_frac: float = Field(
+        0.15,
+        gt=0.0,
+        le=1.0,
+        description="largest drop of a tracked speed per frame, as a fraction of the speed "
+        "(braking at a few m/s^2; 1 = no limit)",
+    )
     max_gap_s: float = Field(1.0, ge=0.0, le=30.0, description="occlusion bridged while moving")
     max_stop_s: float = Field(240.0, ge=0.0, le=3600.0, description="stop bridged when halted")
     max_unseen_stop_s: float = Field(

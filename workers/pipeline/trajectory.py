@@ -268,7 +268,10 @@ class Tracker:
                     tr.s = max(meas, tr.s - p.gate_back_px)
                 else:
                     tr.s = max(pred + 0.6 * innov, tr.s - p.gate_back_px)
-                    tr.v = min(max(tr.v + p.track_beta * innov, 0.0), p.vmax_px_per_frame)
+                    # a vehicle brakes at a few m/s^2: its speed cannot collapse within a
+                    # few frames (a track dragged onto a slow pedestrian's strand would)
+                    v_floor = tr.v * (1.0 - p.max_decel_frac) - 0.05
+                    tr.v = min(max(tr.v + p.track_beta * innov, v_floor, 0.0), p.vmax_px_per_frame)
                 tr.halted = confirmed and tr.v < STOP_V
                 tr.last_det = t
                 tr.last_support = t
