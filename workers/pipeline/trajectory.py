@@ -646,6 +646,12 @@ def smooth_track(raw: RawTrack, length: int, fps: float) -> Trajectory:
     rear = np.where(raw.det, np.minimum(raw.rears, y), np.nan)
     if raw.exited:
         y[-1] = length - 1.0
+    # a head that waits near the entry and then leaves at speed was not this vehicle (no car
+    # goes from standing to that speed at once): its shadow or body ahead of its front
+    if not raw.start_born and y.size > 2:
+        head = _false_head(y, fps)
+        if head > 0:
+            frames, y, rear = frames[head:], y[head:], rear[head:]
     # extrapolate back to the entry point when first seen just after it
     if not raw.start_born and y[0] > 0.5 and frames[0] > 0:
         k = min(len(y) - 1, max(3, round(0.3 * fps)))
@@ -659,6 +665,25 @@ def smooth_track(raw: RawTrack, length: int, fps: float) -> Trajectory:
                 y = np.concatenate([yb, y])
                 rear = np.concatenate([np.full(n_back, np.nan), rear])
     return Trajectory(frames=frames, rows=y, rear_rows=rear, raw=raw)
+
+
+def _false_head(y: F64, fps: float, still_px: float = 2.0, fast: float = 1.0) -> int:
+    """Frames of a stationary start followed at once by fast motion (0 when there is none).
+
+    The head is the first stretch where the front stays within ``still_px`` of its first
+    value for at least 0.3 s; it is false when the front then moves more than ``fast``
+    px/frame on average over the next 0.3 s — a start from standstill is gradual.
+    """
+    k = max(2, round(0.3 * fps))
+    still = np.flatnonzero(y > y[0] + still_px)
+    if still.size == 0:
+        return 0
+    i0 = int(still[0]) - 1
+    if i0 < k or i0 + k >= y.size:
+        return 0
+    if (y[i0 + k] - y[i0]) / k <= fast:
+        return 0
+    return i0
 
 
 def keep_track(raw: RawTrack, length: int, fps: float, params: EngineParams) -> bool:

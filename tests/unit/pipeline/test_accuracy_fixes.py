@@ -175,3 +175,17 @@ def test_dark_vehicle_is_not_a_shadow() -> None:
     _, shadow = remove_shadows(g, level, mean_max, p.shadow_variance, p.shadow_floor_ratio)
     assert shadow[12:23, 22:38].all()
     assert not shadow[37:48, 22:38].any()
+
+
+def test_a_waiting_head_that_leaves_at_speed_is_trimmed() -> None:
+    """1 s at the entry, then 6 px/frame at once: the head was not this vehicle's front."""
+    from pipeline.trajectory import _false_head
+
+    y = np.r_[np.full(30, 1.0), 1.0 + 6.0 * np.arange(1, 61)]
+    assert _false_head(y, FPS) == 29
+    # a vehicle that waited and pulls away gradually keeps its wait
+    t = np.arange(1, 91, dtype=np.float64)
+    gradual = np.r_[np.full(30, 1.0), 1.0 + 0.02 * t**2]
+    assert _false_head(gradual, FPS) == 0
+    # one that never waited has no head
+    assert _false_head(6.0 * np.arange(90, dtype=np.float64), FPS) == 0
