@@ -96,6 +96,7 @@ def process_video(
     params: EngineParams | None = None,
     progress: ProgressFn | None = None,
     stmap_sink: StmapSink | None = None,
+    decode_ahead: int = 0,
 ) -> ProcessResult:
     """Extract vehicle trajectories along scanlines from a video file.
 
@@ -114,6 +115,11 @@ def process_video(
         ``georeference``, ``done``.
     stmap_sink : callable (scanline id, BGR ndarray (L, W, 3)), optional
         Receives each STmap picture with the trajectories drawn.
+    decode_ahead : int
+        Frames the decoder may run ahead in a background thread while a time window is
+        analysed (0: decode and analyse in turn). It overlaps the analysis of long videos
+        with decoding, at the price of the decoder's working memory during the analysis
+        (+25 MB peak on a 20-minute 2.7K video; see bench/README.md).
 
     Returns
     -------
@@ -146,8 +152,8 @@ def process_video(
         expected = max(reader.expected_frames, 1)
         report(0.0, "decode")
         step = max(1, round(fps))  # progress about once per second of video
-        # decode ahead while a time window is analysed (samples only: 512 x P bytes)
-        for n, samples in enumerate(reader.iter_samples(engine.pixel_uv, prefetch=512), start=1):
+        samples_iter = reader.iter_samples(engine.pixel_uv, prefetch=max(0, decode_ahead))
+        for n, samples in enumerate(samples_iter, start=1):
             analysed = engine.push(samples)
             if analysed or n % step == 0:
                 report(0.9 * min(n / expected, 1.0), "decode")

@@ -102,6 +102,25 @@ def test_process_video_finds_each_vehicle(clip: tuple[Path, Path]) -> None:
     assert pics["EB"].ndim == 3 and pics["EB"].shape[0] == scan[0].length
 
 
+def test_decode_ahead_gives_the_same_trajectories(clip: tuple[Path, Path]) -> None:
+    """Decoding in a background thread changes when frames arrive, not what is found."""
+    video, sl = clip
+    scan = parse_scanlines(json.loads(sl.read_text()), (W, H))
+    a = process_video(video, scan)
+    b = process_video(video, scan, decode_ahead=16)
+    assert len(a.tracks) == len(b.tracks) == len(VEHICLES)
+    for ta, tb in zip(
+        sorted(a.tracks, key=lambda t: t.frame[0]), sorted(b.tracks, key=lambda t: t.frame[0]),
+        strict=True,
+    ):
+        np.testing.assert_array_equal(ta.frame, tb.frame)
+        np.testing.assert_allclose(ta.s_px, tb.s_px)
+    with pytest.raises(SystemExit):
+        _parser().parse_args(
+            ["process", str(video), "--scanlines", str(sl), "--out", "x", "--decode-ahead", "-1"]
+        )
+
+
 def test_cli_writes_outputs(clip: tuple[Path, Path], tmp_path: Path) -> None:
     video, sl = clip
     out = tmp_path / "out"

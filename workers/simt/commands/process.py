@@ -35,7 +35,25 @@ def register(sub: Any) -> None:
     p.add_argument("--params", type=Path, help="JSON file with EngineParams overrides")
     p.add_argument("--no-stmaps", action="store_true", help="do not write STmap pictures")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument(
+        "--decode-ahead",
+        type=_frames,
+        default=0,
+        metavar="FRAMES",
+        help="let the decoder run up to FRAMES ahead in a thread while a time window is "
+        "analysed (faster on long videos, ~25 MB more memory at 2.7K; default 0)",
+    )
     p.set_defaults(handler=run)
+
+
+def _frames(text: str) -> int:
+    try:
+        n = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number of frames, got {text!r}") from None
+    if n < 0:
+        raise argparse.ArgumentTypeError(f"must be 0 or more, got {n}")
+    return n
 
 
 def _load_json(path: Path, what: str) -> Any:
@@ -140,6 +158,7 @@ def _run(args: argparse.Namespace) -> int:
             params=params,
             progress=progress,
             stmap_sink=None if args.no_stmaps else sink,
+            decode_ahead=args.decode_ahead,
         )
     except SimtError as exc:
         if bar is not None:
