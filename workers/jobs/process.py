@@ -9,6 +9,7 @@ sink.
 from __future__ import annotations
 
 import logging
+import os
 import time
 import uuid
 from collections.abc import Callable
@@ -114,7 +115,8 @@ def process_video(
         Called at least once per time window; stages ``decode``, ``extract``,
         ``georeference``, ``done``.
     stmap_sink : callable (scanline id, BGR ndarray (L, W, 3)), optional
-        Receives each STmap picture with the trajectories drawn.
+        Receives each STmap picture with the trajectories drawn. It is called from worker
+        threads, concurrently for different scanlines.
     decode_ahead : int
         Frames the decoder may run ahead in a background thread while a time window is
         analysed (0: decode and analyse in turn). It overlaps the analysis of long videos
@@ -179,8 +181,17 @@ def process_video(
         by_id: dict[str, list[EngineTrack]] = {}
         for t in etracks:
             by_id.setdefault(t.scanline_id, []).append(t)
-        for sid, (img, stride) in engine.pictures().items():
-            stmap_sink(sid, render_stmap(img, stride, by_id.get(sid, [])))
+        sink = stmap_sink
+
+        def picture(item: tuple[str, tuple[Any, int]]) -> None:
+            sid, (img, stride) = item
+            sink(sid, render_stmap(img, stride, by_id.get(sid, [])))
+
+        # drawing and PNG encoding release the GIL: use the cores the decoder has left
+        from concurrent.futures import ThreadPoolExecutor
+
+        with ThreadPoolExecutor(max_workers=max(1, min(4, os.cpu_count() or 1))) as pool:
+            list(pool.map(picture, engine.pictures().items()))
     report(1.0, "done")
     return ProcessResult(
         fps=fps,
