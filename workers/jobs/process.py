@@ -26,6 +26,8 @@ from pipeline.engine import EngineTrack, ScanlineEngine
 from pipeline.errors import CalibrationError, ScanlineError, SimtError
 from pipeline.scanline import Scanline
 
+PICTURE_BUDGET = 32 << 20  # bytes of BGR STmap pictures rendered at the same time
+
 log = logging.getLogger(__name__)
 
 F64 = npt.NDArray[np.float64]
@@ -187,11 +189,16 @@ def process_video(
             sid, (img, stride) = item
             sink(sid, render_stmap(img, stride, by_id.get(sid, [])))
 
-        # drawing and PNG encoding release the GIL: use the cores the decoder has left
+        # drawing and PNG encoding release the GIL: use the cores the decoder has left, with
+        # at most PICTURE_BUDGET bytes of colour pictures in flight (long videos have wide
+        # pictures, and the peak memory must not grow with the video)
         from concurrent.futures import ThreadPoolExecutor
 
-        with ThreadPoolExecutor(max_workers=max(1, min(4, os.cpu_count() or 1))) as pool:
-            list(pool.map(picture, engine.pictures().items()))
+        pics = engine.pictures()
+        widest = max((3 * img.size for img, _ in pics.values()), default=1)
+        workers = max(1, min(4, os.cpu_count() or 1, PICTURE_BUDGET // max(1, widest)))
+        with ThreadPoolExecutor(max_workers=workers) as pool:
+            list(pool.map(picture, pics.items()))
     report(1.0, "done")
     return ProcessResult(
         fps=fps,
