@@ -175,7 +175,9 @@ class VideoReader:
             Decoding error, no frame at all, or fewer frames than announced (truncated).
         """
         if prefetch > 0:
-            yield from _prefetched(self.iter_samples(uv), prefetch)
+            from jobs.background import background_iter
+
+            yield from background_iter(self.iter_samples(uv), prefetch, "simt-decode")
             return
         uv = np.asarray(uv, dtype=np.int64)
         if uv.ndim != 2 or uv.shape[1] != 2:
@@ -240,43 +242,3 @@ def probe(path: Path | str) -> dict[str, Any]:
             "codec": r.codec,
         }
 
-
-_END = object()
-
-
-def _prefetched(it: Iterator[Any], depth: int) -> Iterator[Any]:
-    """Run ``it`` in a daemon thread, ``depth`` items ahead; re-raise its errors here."""
-    import queue
-    import threading
-
-    q: queue.Queue[Any] = queue.Queue(maxsize=depth)
-    stop = threading.Event()
-
-    def produce() -> None:
-        try:
-            for item in it:
-                while not stop.is_set():
-                    try:
-                        q.put(item, timeout=0.1)
-                        break
-                    except queue.Full:
-                        continue
-                if stop.is_set():
-                    return
-            q.put(_END)
-        except BaseException as exc:  # forwarded to the consumer
-            q.put(exc)
-
-    th = threading.Thread(target=produce, name="simt-decode", daemon=True)
-    th.start()
-    try:
-        while True:
-            item = q.get()
-            if item is _END:
-                return
-            if isinstance(item, BaseException):
-                raise item
-            yield item
-    finally:
-        stop.set()
-        th.join(timeout=5.0)

@@ -7,7 +7,7 @@ from collections.abc import Iterator
 
 import pytest
 
-from jobs.video_io import _prefetched
+from jobs.background import background_iter as _prefetched
 from pipeline.errors import VideoError
 
 

@@ -6,10 +6,8 @@ import argparse
 import csv
 import json
 import math
-import queue
 import re
 import sys
-import threading
 import time
 from collections.abc import Iterator
 from pathlib import Path
@@ -155,36 +153,9 @@ def _write_events(path: Path, events: list[dict[str, Any]]) -> None:
 def _rendered(renderer: Any, n_frames: int, depth: int = 6) -> Iterator[np.ndarray]:
     """Frames rendered in a background thread (OpenCV and x264 release the GIL, so rendering
     and encoding overlap on two cores); the order, and so the output, is unchanged."""
-    q: queue.Queue[np.ndarray | BaseException | None] = queue.Queue(maxsize=depth)
-    stop = threading.Event()
+    from jobs.background import background_iter
 
-    def work() -> None:
-        try:
-            for f in range(n_frames):
-                if stop.is_set():
-                    return
-                q.put(renderer.render(f)[0])
-            q.put(None)
-        except BaseException as exc:  # handed to the consumer
-            q.put(exc)
-
-    th = threading.Thread(target=work, name="synth-render", daemon=True)
-    th.start()
-    try:
-        while True:
-            item = q.get()
-            if item is None:
-                break
-            if isinstance(item, BaseException):
-                raise item
-            yield item
-    finally:
-        stop.set()
-        while th.is_alive():
-            try:
-                q.get_nowait()
-            except queue.Empty:
-                th.join(timeout=0.05)
+    return background_iter((renderer.render(f)[0] for f in range(n_frames)), depth, "synth-render")
 
 
 def run(args: argparse.Namespace) -> int:
