@@ -61,3 +61,25 @@ def background_iter(it: Iterator[T], depth: int, name: str = "simt-background") 
                 q.get_nowait()
             except queue.Empty:
                 th.join(timeout=0.05)
+
+
+def limit_malloc_arenas(n: int = 2) -> bool:
+    """Cap glibc's per-thread malloc arenas (``M_ARENA_MAX``) for this process.
+
+    Decoder, analysis and picture threads each get an arena by default (up to 8 per core);
+    memory freed in one is not reused by another, so the peak RSS grows with the number of
+    threads and with timing. Call this before starting threads. Returns False where it does
+    not apply (not glibc).
+    """
+    import ctypes
+    import ctypes.util
+    import sys
+
+    if not sys.platform.startswith("linux"):
+        return False
+    try:
+        libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6")
+        m_arena_max = -8
+        return bool(libc.mallopt(m_arena_max, int(n)))
+    except (OSError, AttributeError):
+        return False

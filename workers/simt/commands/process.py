@@ -81,6 +81,9 @@ def _fmt_world(key: str, x: float) -> str:
 
 def run(args: argparse.Namespace) -> int:
     """Handler of ``simt process``; returns the exit code (0 ok, 2 bad input)."""
+    from jobs.background import limit_malloc_arenas
+
+    limit_malloc_arenas()  # bounded peak memory whatever the thread timing
     try:
         return _run(args)
     except SystemExit as exc:
