@@ -1,14 +1,14 @@
-"""The malloc arena cap is applied on glibc and harmless elsewhere."""
+"""The malloc arena cap that keeps the peak memory of `simt process` flat."""
 
 from __future__ import annotations
 
 import sys
 
+import pytest
+
 from jobs.background import limit_malloc_arenas
 
 
-def test_arena_cap_applies_on_linux() -> None:
-    ok = limit_malloc_arenas(2)
-    assert ok is (sys.platform.startswith("linux") and ok)
-    if sys.platform.startswith("linux"):
-        assert ok  # glibc's mallopt accepted M_ARENA_MAX
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="glibc only")
+def test_arena_cap_is_accepted_by_glibc() -> None:
+    assert limit_malloc_arenas(2) is True
