@@ -38,9 +38,15 @@ _stop = threading.Event()
 
 @worker_process_init.connect
 def _fresh_connections(**_: Any) -> None:
-    """A forked pool process must not share the parent's pooled DB connections."""
+    """A forked pool process must not share the parent's pooled DB connections.
+
+    It also caps glibc's malloc arenas, as ``simt process`` does, so a long video's peak
+    memory does not drift with thread timing (bench/README.md, memory).
+    """
+    from jobs.background import limit_malloc_arenas
     from simt_api.db import get_engine
 
+    limit_malloc_arenas()
     get_engine().dispose(close=False)
 
 
