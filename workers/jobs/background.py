@@ -1,4 +1,5 @@
-"""Run an iterator in a background thread, a bounded number of items ahead."""
+"""Thread helpers of the workers: a bounded background iterator, and the malloc arena cap
+that keeps a multi-threaded process's peak memory flat."""
 
 from __future__ import annotations
 

@@ -241,4 +241,3 @@ def probe(path: Path | str) -> dict[str, Any]:
             "expected_frames": r.expected_frames,
             "codec": r.codec,
         }
-

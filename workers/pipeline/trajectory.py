@@ -186,6 +186,8 @@ class Tracker:
         ee: list[int] | None = None,
     ) -> None:
         p = self.p
+        fe = fe or []
+        ee = ee or []
         nr = len(st)
         taken = [False] * nr
         self.active.sort(key=lambda tr: -tr.s)
@@ -242,7 +244,7 @@ class Tracker:
                 bd = math.inf
                 # edge fronts only while moving: a halted follower would take the inner
                 # edges of its leader driving off
-                for e in (fe or []) if tr.halted or not ee else [*(fe or []), *ee]:
+                for e in fe if tr.halted else fe + ee:
                     if lo <= e <= hi and abs(e - pred) < bd and e < leader_limit:
                         meas_fine, bd = float(e), abs(e - pred)
             if best >= 0 or not math.isnan(meas_fine):
@@ -489,6 +491,7 @@ def join_fragments(raws: list[RawTrack], vmax: float, max_gap: int) -> list[RawT
     for b in late:
         f0, s0 = int(b.frames[0]), float(b.fronts[0])
         best: RawTrack | None = None
+        best_i = -1
         best_s = -math.inf
         for a in out_ids.values():
             if a.late or a.exited or a.tid in used or a.tid == b.tid:
@@ -496,10 +499,10 @@ def join_fragments(raws: list[RawTrack], vmax: float, max_gap: int) -> list[RawT
             det = np.flatnonzero(a.det)
             if det.size == 0 or int(a.frames[det[-1]]) >= f0 + 3:
                 continue  # still seen while the late track runs: another vehicle
-            det = np.flatnonzero(a.det & (a.frames < f0))
-            if det.size == 0:
+            before = det[a.frames[det] < f0]
+            if before.size == 0:
                 continue
-            i = int(det[-1])
+            i = int(before[-1])
             fa, sa = int(a.frames[i]), float(a.fronts[i])
             if not (f0 - max_gap <= fa < f0 and sa <= s0 + 2.0):
                 continue
@@ -508,14 +511,14 @@ def join_fragments(raws: list[RawTrack], vmax: float, max_gap: int) -> list[RawT
             if _crosses_others(fa, sa, f0, s0, [c for c in out_ids.values() if c not in (a, b)]):
                 continue  # another vehicle passes between: order would be broken
             if sa > best_s:
-                best, best_s = a, sa
+                best, best_i, best_s = a, i, sa
         if best is None:
             # no lost vehicle to continue: a blob crossing the scanline or a part of a body
             out_ids.pop(b.tid)
             continue
         used.add(best.tid)
         out_ids.pop(b.tid)
-        out_ids[best.tid] = _join(best, b)
+        out_ids[best.tid] = _join(best, best_i, b)
     return list(out_ids.values())
 
 
@@ -535,11 +538,11 @@ def _crosses_others(fa: int, sa: float, f0: int, s0: float, others: list[RawTrac
     return False
 
 
-def _join(a: RawTrack, b: RawTrack) -> RawTrack:
+def _join(a: RawTrack, last: int, b: RawTrack) -> RawTrack:
+    """``a`` up to its sample ``last``, a linear bridge, then ``b``."""
     f0 = int(b.frames[0])
-    det = np.flatnonzero(a.det & (a.frames < f0))
-    k = int(det[-1]) + 1
-    fa, sa = int(a.frames[k - 1]), float(a.fronts[k - 1])
+    k = last + 1
+    fa, sa = int(a.frames[last]), float(a.fronts[last])
     gap = np.arange(fa + 1, f0, dtype=np.int64)
     w = (gap - fa) / max(1, f0 - fa)
     s_gap = sa + w * (float(b.fronts[0]) - sa)
