@@ -151,7 +151,12 @@ def process_video(
     with VideoReader(path) as reader:
         fps = reader.fps
         engine = ScanlineEngine(
-            scanlines, fps, (reader.width, reader.height), params, reader.expected_frames or None
+            scanlines,
+            fps,
+            (reader.width, reader.height),
+            params,
+            reader.expected_frames or None,
+            camera=_camera(calibration),
         )
         expected = max(reader.expected_frames, 1)
         report(0.0, "decode")
@@ -223,6 +228,15 @@ def _to_result(t: EngineTrack, fps: float) -> TrackResult:
         rear_s_px=t.rear_s_px,
         world=None,
     )
+
+
+def _camera(calibration: dict[str, Any] | None) -> Any:
+    """The parsed calibration for the engine (None without one)."""
+    if calibration is None:
+        return None
+    from pipeline.georef import _as_calibration
+
+    return _as_calibration(calibration)
 
 
 def _check_calibration(calibration: dict[str, Any]) -> None:

@@ -182,6 +182,17 @@ class EngineParams(BaseModel):
         description="max standard deviation of the image offset between the locked fronts of "
         "an invader and its vehicle (one rigid body), of the diagonal",
     )
+    dedup_body_frac: float = Field(
+        0.7,
+        gt=0.0,
+        le=1.0,
+        description="with a calibrated camera: a track is the body of the neighbour lane's "
+        "vehicle when its front pixel looks through that vehicle's body box in at least this "
+        "fraction of the moving frames (replaces the rigid-offset test)",
+    )
+    dedup_body_length_m: float = Field(10.0, gt=0.0, le=30.0)
+    dedup_body_width_m: float = Field(2.2, gt=0.0, le=5.0)
+    dedup_body_height_m: float = Field(3.8, gt=0.0, le=6.0)
     dedup_overlap: float = Field(0.8, gt=0.0, le=1.0)
     dedup_strength_ratio: float = Field(1.0, gt=0.0, le=1.0)
 

@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import math
 import os
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
 
 import cv2
@@ -29,6 +29,7 @@ import numpy.typing as npt
 
 from pipeline.config import EngineParams
 from pipeline.errors import ParamsError, ScanlineError
+from pipeline.invaders import BodyBox, Camera, lane_directions, rays_through_body
 from pipeline.preprocess import (
     RowStats,
     apply_offsets,
@@ -127,6 +128,9 @@ class ScanlineEngine:
     expected_frames : int, optional
         Frames the video announces: a short clip is cut into ``window_splits`` windows of at
         least ``min_window_s`` (see :class:`~pipeline.config.EngineParams`).
+    camera : Camera, optional
+        The calibration, when known: adjacent-lane de-duplication then asks whether a track
+        looks through the body of the neighbour lane's vehicle (:mod:`pipeline.invaders`).
 
     Raises
     ------
@@ -143,6 +147,7 @@ class ScanlineEngine:
         frame_size: tuple[int, int] | None = None,
         params: EngineParams | None = None,
         expected_frames: int | None = None,
+        camera: Camera | None = None,
     ) -> None:
         if not scanlines:
             raise ScanlineError("at least one scanline is needed")
@@ -152,6 +157,7 @@ class ScanlineEngine:
         if not (fps > 0 and math.isfinite(fps)):
             raise ParamsError(f"frame rate must be positive, got {fps}")
         self.params = params or EngineParams()
+        self.camera = camera
         self.fps = float(fps)
         self.frame_size = frame_size
         p = self.params
@@ -408,6 +414,14 @@ class ScanlineEngine:
                 p.dedup_overlap,
                 p.dedup_strength_ratio,
                 p.dedup_rigid_frac * diag,
+                body=None
+                if self.camera is None
+                else _body_test(
+                    self.camera,
+                    {ln.sl.id: ln.pix for ln in self._lanes},
+                    BodyBox(p.dedup_body_length_m, p.dedup_body_width_m, p.dedup_body_height_m),
+                ),
+                body_frac=p.dedup_body_frac,
             )
         order = {ln.sl.id: i for i, ln in enumerate(self._lanes)}
         out.sort(key=lambda t: (order[t.scanline_id], int(t.frames[0])))
@@ -500,6 +514,35 @@ def motion_direction(g: U8, mask: U8) -> tuple[float, float]:
     gr = cv2.Sobel(g, cv2.CV_32F, 0, 1, ksize=3)
     prod = (gt * gr)[mask > 0]
     return float(-prod.sum()), float(np.abs(prod).sum())
+
+
+BodyTest = Callable[[EngineTrack, EngineTrack, I64], "float | None"]
+
+
+def _body_test(
+    camera: Camera, lanes: dict[str, I64], box: BodyBox, min_frames: int = 5, stride: int = 3
+) -> BodyTest:
+    """The ``body`` test of :func:`deduplicate` for a calibrated camera."""
+    from pipeline.georef import metres_per_unit  # pyproj: only when calibrated
+
+    mpu = metres_per_unit(camera.crs)
+
+    def test(weak: EngineTrack, strong: EngineTrack, frames: I64) -> float | None:
+        fr = frames[::stride]
+        if fr.size < min_frames:
+            return None
+        iw = fr - int(weak.frames[0])
+        js = fr - int(strong.frames[0])
+        ray = np.stack([weak.u[iw], weak.v[iw]], axis=1)
+        front = np.stack([strong.u[js], strong.v[js]], axis=1)
+        dirs = lane_directions(camera, lanes[strong.scanline_id], strong.rows[js])
+        hits = rays_through_body(camera, ray, front, dirs, box, mpu)
+        known = np.isfinite(dirs).all(axis=1)
+        if int(known.sum()) < min_frames:
+            return None
+        return float(hits[known].mean())
+
+    return test
 
 
 def _overlapping_pairs(
@@ -639,6 +682,8 @@ def deduplicate(
     overlap: float,
     ratio: float,
     rigid_px: float = math.inf,
+    body: BodyTest | None = None,
+    body_frac: float = 0.7,
 ) -> list[EngineTrack]:
     """Drop tracks that are another scanline's vehicle invading this scanline.
 
@@ -653,7 +698,8 @@ def deduplicate(
     The two fronts of an invader belong to one rigid body, so their image offset barely
     changes while it moves (standard deviation at most ``rigid_px``); two vehicles driving
     side by side in parallel lanes — a platoon leaving a green light — drift relative to
-    each other and are both kept.
+    each other and are both kept. With a calibrated camera the ``body`` test decides
+    instead: the invader's front pixel looks through the other vehicle's body.
 
     Parameters
     ----------
@@ -665,6 +711,13 @@ def deduplicate(
     ratio : float
     rigid_px : float
         Largest standard deviation (pixels) of the image offset between locked fronts.
+    body : callable (weak, strong, frames) -> float or None, optional
+        With a calibrated camera: the fraction of ``frames`` in which the weak track's front
+        pixel looks through the strong track's vehicle body
+        (:func:`pipeline.invaders.rays_through_body`); it replaces the rigid-offset test
+        wherever it returns a value.
+    body_frac : float
+        The weak track is an invader when ``body`` returns at least this.
 
     Returns
     -------
@@ -705,10 +758,20 @@ def deduplicate(
             locked = (lat <= lateral_px) & (along <= along_px)
             if float(np.mean(locked)) < overlap:
                 continue
+            weak, strong = (i, j) if ti.strength < tj.strength else (j, i)
+            if tracks[weak].strength > ratio * tracks[strong].strength:
+                continue
+            frac = None
+            if body is not None:
+                fr = np.arange(a, b + 1, dtype=np.int64)[moving]
+                frac = body(tracks[weak], tracks[strong], fr)
+            if frac is not None:
+                # calibrated: the weak front must look through the strong vehicle's body
+                if frac >= body_frac:
+                    drop[weak] = True
+                continue
             off = pi - pj
             if float(np.hypot(*off.std(axis=0))) > rigid_px:
                 continue  # not one rigid body: two vehicles side by side
-            weak, strong = (i, j) if ti.strength < tj.strength else (j, i)
-            if tracks[weak].strength <= ratio * tracks[strong].strength:
-                drop[weak] = True
+            drop[weak] = True
     return [t for k, t in enumerate(tracks) if not drop[k]]

@@ -1,0 +1,93 @@
+"""Adjacent-lane invaders with a calibrated camera: does a front pixel look through a body?"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from pipeline.calibration.synthetic import make_camera
+from pipeline.engine import EngineTrack, deduplicate
+from pipeline.invaders import BodyBox, lane_directions, rays_through_body
+
+
+def _camera():  # type: ignore[no-untyped-def]
+    # 12 m pole, looking north (+y) down the lanes, f 1800 px at 2704x1520
+    return make_camera(yaw=0.0, tilt=62.0, height=12.0, centre_xy=(0.0, -20.0))
+
+
+def _pixels(cam, local: np.ndarray) -> np.ndarray:  # type: ignore[no-untyped-def]
+    return np.asarray(cam.project(local + cam.origin), dtype=np.float64)
+
+
+def test_ray_through_the_body_of_the_vehicle_beside() -> None:
+    cam = _camera()
+    e = np.array([[0.0, 1.0, 0.0]])  # lanes run north
+    front = _pixels(cam, np.array([[0.0, 10.0, 0.0]]))  # lane A's vehicle front on the ground
+    # the top of that vehicle (2.5 m up, 2 m behind its front) seen on lane B's line of sight
+    top = _pixels(cam, np.array([[0.0, 8.0, 2.5]]))
+    assert rays_through_body(cam, top, front, e, BodyBox()).tolist() == [True]
+    # a car on the ground of the next lane (3.5 m east) is beside the box, not in it
+    beside = _pixels(cam, np.array([[3.5, 10.0, 0.0]]))
+    assert rays_through_body(cam, beside, front, e, BodyBox()).tolist() == [False]
+    # the road behind the vehicle (nearer the camera) is not hidden by it; the road beyond it
+    # is (the camera looks over the roof)
+    behind = _pixels(cam, np.array([[0.0, -2.0, 0.0]]))
+    assert rays_through_body(cam, behind, front, e, BodyBox()).tolist() == [False]
+    beyond = _pixels(cam, np.array([[0.0, 16.0, 0.0]]))
+    assert rays_through_body(cam, beyond, front, e, BodyBox()).tolist() == [True]
+
+
+def test_box_is_in_metres_whatever_the_crs_unit() -> None:
+    cam = _camera()
+    e = np.array([[0.0, 1.0, 0.0]])
+    front = _pixels(cam, np.array([[0.0, 10.0, 0.0]]))
+    beside = _pixels(cam, np.array([[3.5, 10.0, 0.0]]))
+    assert rays_through_body(cam, beside, front, e, BodyBox()).tolist() == [False]
+    # the same numbers read as US survey feet: the 2.2 m wide box is 7.2 units wide
+    assert rays_through_body(cam, beside, front, e, BodyBox(), 1200 / 3937).tolist() == [True]
+
+
+def test_lane_directions_follow_the_scanline_on_the_ground() -> None:
+    cam = _camera()
+    ground = np.column_stack([np.zeros(60), np.linspace(5.0, 30.0, 60), np.zeros(60)])
+    pix = np.rint(_pixels(cam, ground)).astype(np.int64)
+    d = lane_directions(cam, pix, np.array([10.0, 30.0, 50.0]))
+    assert np.allclose(d[:, 1], 1.0, atol=0.02) and np.allclose(d[:, 2], 0.0)
+
+
+def _track(sid: str, rows: np.ndarray, uv: np.ndarray, strength: float) -> EngineTrack:
+    n = rows.size
+    return EngineTrack(
+        scanline_id=sid,
+        frames=np.arange(n, dtype=np.int64),
+        s_px=rows.astype(np.float64),
+        u=uv[:, 0],
+        v=uv[:, 1],
+        rear_s_px=np.full(n, np.nan),
+        strength=strength,
+        exited=True,
+        rows=rows.astype(np.float64),
+    )
+
+
+def test_deduplicate_asks_the_body_test_when_calibrated() -> None:
+    """A rigidly locked pair is an invader for the pixel test; the body test decides."""
+    n = 120
+    s = np.linspace(0.0, 600.0, n)
+    a = _track("A", s, np.column_stack([np.full(n, 100.0), s]), 100.0)
+    b = _track("B", s + 5, np.column_stack([np.full(n, 150.0), s + 5]), 50.0)
+    polys = {"A": np.array([[100.0, 0.0], [100.0, 1000.0]]), "B": np.array([[150.0, 0.0], [150.0, 1000.0]])}
+    seen: list[tuple[str, str, int]] = []
+
+    def body(weak: EngineTrack, strong: EngineTrack, frames: np.ndarray) -> float | None:
+        seen.append((weak.scanline_id, strong.scanline_id, int(frames.size)))
+        return verdict
+
+    verdict: float | None = 0.0
+    assert len(deduplicate([a, b], polys, 120.0, 120.0, 0.8, 1.0, 15.0)) == 1  # pixels only
+    assert len(deduplicate([a, b], polys, 120.0, 120.0, 0.8, 1.0, 15.0, body=body)) == 2
+    assert seen[-1][:2] == ("B", "A") and seen[-1][2] > 100
+    verdict = 0.9
+    out = deduplicate([a, b], polys, 120.0, 120.0, 0.8, 1.0, 15.0, body=body)
+    assert [t.scanline_id for t in out] == ["A"]
+    verdict = None  # unknown (ground not hit): back to the pixel test
+    assert len(deduplicate([a, b], polys, 120.0, 120.0, 0.8, 1.0, 15.0, body=body)) == 1
