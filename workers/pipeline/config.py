@@ -156,6 +156,13 @@ class EngineParams(BaseModel):
         "this often (else it is an inner edge of the leader)",
     )
     exit_margin_px: float = Field(3.0, ge=0.0, le=100.0)
+    standing_min_spacing_m: float = Field(
+        4.5,
+        ge=0.0,
+        le=20.0,
+        description="with a calibrated camera: waiting fronts of one lane closer than this on "
+        "the ground are one vehicle (0: off)",
+    )
     late_births: bool = Field(
         True,
         description="a moving strand nobody claims may start a track beyond the birth zone "

@@ -60,6 +60,8 @@ from pipeline.trajectory import Tracker, keep_track, smooth_track
 F64 = npt.NDArray[np.float64]
 I64 = npt.NDArray[np.int64]
 U8 = npt.NDArray[np.uint8]
+STILL_PX = 0.15  # px/frame: a front slower than this is waiting
+ENTRY_ROWS = 3.0  # a track starting this close to the first row entered through it
 
 
 @dataclass
@@ -404,6 +406,10 @@ class ScanlineEngine:
         out = merge_duplicates(out, max(4.0, float(p.min_vehicle_px)), 0.8)
         if p.min_headway_s > 0:
             out = merge_inner_edges(out, p.min_headway_s * self.fps, 0.8, p.inner_own_frac)
+        if self.camera is not None and p.standing_min_spacing_m > 0:
+            out = merge_standing_edges(
+                out, self.camera, p.standing_min_spacing_m, max(2, round(self.fps))
+            )
         if p.dedup_enabled and len(self._lanes) > 1:
             diag = self._diagonal()
             out = deduplicate(
@@ -660,6 +666,109 @@ def merge_inner_edges(
         if h.size >= 10 and float(np.median(h)) < max_headway_frames:
             drop[kf] = True
     return [t for k, t in enumerate(tracks) if not drop[k]]
+
+
+def merge_standing_edges(
+    tracks: list[EngineTrack],
+    camera: Camera,
+    min_spacing_m: float,
+    min_frames: int,
+    stride: int = 5,
+) -> list[EngineTrack]:
+    """Calibrated: two waiting fronts of one lane closer than a car are one vehicle.
+
+    Vehicles queued in one lane stand at least a short car's length plus a jam gap apart
+    (``min_spacing_m`` between their fronts, located on the ground). Closer fronts waiting
+    together for at least ``min_frames`` are edges of one vehicle's image (windscreen, roof,
+    the body of a tall vehicle in perspective, its shadow) or a fragment of its track. Two
+    tracks that both drove out, one after the other, are two vehicles and kept. Otherwise
+    the track with more of the vehicle's events (entering at the first row, leaving at the
+    last), then more strand evidence, is kept, and takes the other's entry or exit when only
+    the other has it (:func:`_absorb`).
+
+    Parameters
+    ----------
+    tracks : list of EngineTrack
+    camera : Camera
+    min_spacing_m : float
+    min_frames : int
+        Frames both must wait together (also: the least gap between two exits).
+    stride : int
+        Waiting frames sampled for the ground distance.
+
+    Returns
+    -------
+    list of EngineTrack
+    """
+    from pipeline.georef import metres_per_unit  # pyproj: only when calibrated
+
+    mpu = metres_per_unit(camera.crs)
+    drop = np.zeros(len(tracks), dtype=bool)
+    for i, j, a, b in _overlapping_pairs(tracks, drop):
+        ti, tj = tracks[i], tracks[j]
+        if b - a + 1 < min_frames:
+            continue
+        if ti.exited and tj.exited and abs(int(ti.frames[-1]) - int(tj.frames[-1])) > min_frames:
+            continue  # both drove out, one after the other: two vehicles
+        si = slice(a - int(ti.frames[0]), b - int(ti.frames[0]) + 1)
+        sj = slice(a - int(tj.frames[0]), b - int(tj.frames[0]) + 1)
+        still = (np.abs(np.gradient(ti.s_px[si])) < STILL_PX) & (
+            np.abs(np.gradient(tj.s_px[sj])) < STILL_PX
+        )
+        if int(still.sum()) < min_frames:
+            continue
+        k = np.flatnonzero(still)[::stride]
+        gi = camera.pixel_to_ground(np.stack([ti.u[si][k], ti.v[si][k]], axis=1))
+        gj = camera.pixel_to_ground(np.stack([tj.u[sj][k], tj.v[sj][k]], axis=1))
+        d = np.linalg.norm(gi - gj, axis=1) * mpu
+        d = d[np.isfinite(d)]
+        if d.size < 2 or float(np.median(d)) >= min_spacing_m:
+            continue
+        keep, gone = (i, j) if _events_evidence(ti) >= _events_evidence(tj) else (j, i)
+        drop[gone] = True
+        tracks[keep] = _absorb(tracks[keep], tracks[gone])
+    return [t for k, t in enumerate(tracks) if not drop[k]]
+
+
+def _events_evidence(t: EngineTrack, entry_rows: float = ENTRY_ROWS) -> tuple[int, float]:
+    """Events a track has (entered at the first row, left at the last), then its evidence."""
+    return int(t.rows[0] <= entry_rows) + int(t.exited), t.strength
+
+
+def _absorb(keep: EngineTrack, other: EngineTrack, entry_rows: float = ENTRY_ROWS) -> EngineTrack:
+    """``keep`` with the entry (exit) of ``other`` when only ``other`` has it (one vehicle)."""
+    f0, f1 = int(keep.frames[0]), int(keep.frames[-1])
+    head = (
+        other.frames[0] < f0 and other.rows[0] <= entry_rows and keep.rows[0] > entry_rows
+    )
+    tail = other.exited and not keep.exited and other.frames[-1] > f1
+    if not (head or tail):
+        return keep
+    parts: list[tuple[EngineTrack, npt.NDArray[np.bool_]]] = []
+    if head:
+        parts.append((other, other.frames < f0))
+    parts.append((keep, np.ones(keep.frames.size, dtype=bool)))
+    if tail:
+        parts.append((other, other.frames > f1))
+
+    def cat(attr: str) -> F64:
+        return np.concatenate([getattr(t, attr)[m] for t, m in parts])
+
+    frames = np.concatenate([t.frames[m] for t, m in parts])
+    rows = np.maximum.accumulate(cat("rows"))
+    s = np.maximum.accumulate(cat("s_px"))
+    return EngineTrack(
+        scanline_id=keep.scanline_id,
+        frames=frames,
+        s_px=s,
+        u=cat("u"),
+        v=cat("v"),
+        rear_s_px=cat("rear_s_px"),
+        strength=keep.strength + other.strength,
+        exited=keep.exited or tail,
+        rows=rows,
+        own_frac=keep.own_frac,
+    )
 
 
 def _polyline_distance(pts: F64, poly: F64) -> F64:

@@ -91,3 +91,43 @@ def test_deduplicate_asks_the_body_test_when_calibrated() -> None:
     assert [t.scanline_id for t in out] == ["A"]
     verdict = None  # unknown (ground not hit): back to the pixel test
     assert len(deduplicate([a, b], polys, 120.0, 120.0, 0.8, 1.0, 15.0, body=body)) == 1
+
+
+def _lane_track(cam, y: np.ndarray, exited: bool, strength: float, f0: int = 0) -> EngineTrack:  # type: ignore[no-untyped-def]
+    """A front moving along the lane x = 0 on the ground (rows = 10 px per metre)."""
+    uv = _pixels(cam, np.column_stack([np.zeros(y.size), y, np.zeros(y.size)]))
+    t = _track("A", 10.0 * y, uv, strength)
+    t.frames = t.frames + f0
+    t.exited = exited
+    return t
+
+
+def test_waiting_fronts_closer_than_a_car_are_one_vehicle() -> None:
+    from pipeline.engine import merge_standing_edges
+
+    cam = _camera()
+    wait = np.full(90, 20.0)
+    # a front entering at the first row, driving up and waiting at 20 m (3 s), then leaving
+    real = _lane_track(cam, np.concatenate([np.linspace(0.0, 20.0, 60), wait, np.linspace(20.0, 60.0, 40)]), True, 100.0)
+    # the roof edge of the same vehicle, 2 m behind it while it waits, lost when it leaves
+    edge = _lane_track(cam, np.full(90, 18.0), False, 300.0, f0=60)
+    out = merge_standing_edges([real, edge], cam, 4.5, 30)
+    assert len(out) == 1 and out[0].exited and out[0].rows[0] == 0.0  # the complete track wins
+    # a real follower waits 7 m behind: two vehicles
+    follower = _lane_track(cam, np.full(90, 13.0), False, 300.0, f0=60)
+    assert len(merge_standing_edges([real, follower], cam, 4.5, 30)) == 2
+
+
+def test_merged_fragment_keeps_the_exit_of_the_other() -> None:
+    from pipeline.engine import merge_standing_edges
+
+    cam = _camera()
+    # the approach and wait, tracked alone (lost when the vehicle left)...
+    first = _lane_track(cam, np.concatenate([np.linspace(0.0, 20.0, 60), np.full(90, 20.0)]), False, 50.0)
+    # ...and a track born on the waiting vehicle 1 m ahead that follows it out
+    second = _lane_track(cam, np.concatenate([np.full(60, 21.0), np.linspace(21.0, 60.0, 40)]), True, 40.0, f0=90)
+    out = merge_standing_edges([first, second], cam, 4.5, 30)
+    assert len(out) == 1
+    t = out[0]
+    assert t.exited and t.rows[0] == 0.0 and int(t.frames[-1]) == 189
+    assert np.all(np.diff(t.frames) == 1) and np.all(np.diff(t.rows) >= 0)
