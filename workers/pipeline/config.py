@@ -156,6 +156,15 @@ class EngineParams(BaseModel):
         "this often (else it is an inner edge of the leader)",
     )
     exit_margin_px: float = Field(3.0, ge=0.0, le=100.0)
+    inner_births: bool = Field(
+        True,
+        description="with a calibrated camera: a front hidden in the moving strand of the "
+        "vehicle ahead starts a track when no track is within inner_spacing_m",
+    )
+    inner_spacing_m: float = Field(14.0, gt=0.0, le=100.0)
+    inner_leader_v_px: float = Field(
+        1.0, ge=0.0, le=100.0, description="the vehicle ahead must move at least this fast"
+    )
     standing_min_spacing_m: float = Field(
         4.5,
         ge=0.0,

@@ -193,6 +193,9 @@ class ScanlineEngine:
             uv.append(pix)
             off += length
         self._lanes = lanes
+        if camera is not None and self.params.inner_births:
+            for ln in lanes:
+                ln.tracker.ground_m = _ground_arclength(camera, ln.pix)
         self.pixel_uv: I64 = np.concatenate(uv, axis=0)
         self.core = max(1, round(p.window_s * fps))
         if expected_frames and p.window_splits > 1:
@@ -469,6 +472,21 @@ class ScanlineEngine:
             ln.sl.id: (ln.motion_fwd / ln.motion_abs if ln.motion_abs > 0 else None)
             for ln in self._lanes
         }
+
+
+def _ground_arclength(camera: Camera, pix: I64) -> F64:
+    """Ground distance (metres) of each scanline pixel from the first one."""
+    from pipeline.georef import metres_per_unit
+
+    g = camera.pixel_to_ground(pix.astype(np.float64))
+    ok = np.isfinite(g).all(axis=1)
+    if ok.sum() < 2:
+        return np.arange(pix.shape[0], dtype=np.float64) * np.inf
+    idx = np.arange(pix.shape[0])
+    for k in range(3):
+        g[:, k] = np.interp(idx, idx[ok], g[ok, k])
+    d = np.linalg.norm(np.diff(g, axis=0), axis=1) * metres_per_unit(camera.crs)
+    return np.concatenate([[0.0], np.cumsum(d)])
 
 
 def runs_reaching(mask: U8, col: I64, start: I64, zone: float) -> npt.NDArray[np.bool_]:

@@ -60,6 +60,7 @@ class _Track:
     s_birth: float = 0.0
     reason: str = ""
     late: bool = False
+    inner: bool = False
 
 
 @dataclass
@@ -96,6 +97,7 @@ class RawTrack:
     moving_det_frac: float = 1.0
     moving_own_frac: float = 1.0
     late: bool = False
+    inner: bool = False
 
 
 class Tracker:
@@ -124,6 +126,10 @@ class Tracker:
         self.active: list[_Track] = []
         self.finished: list[RawTrack] = []
         self._next = 0
+        #: ground distance (metres) of each row from the first one, when calibrated: a
+        #: front inside a merged platoon may then start a track a car's spacing behind
+        #: the vehicle ahead
+        self.ground_m: F64 | None = None
 
     # ------------------------------------------------------------------------------------
     def step_block(
@@ -240,7 +246,7 @@ class Tracker:
             merged = False
             hold = best
             meas_fine = math.nan
-            if best < 0 and confirmed and (fe or ee):
+            if best < 0 and (confirmed or tr.inner) and (fe or ee):
                 bd = math.inf
                 # edge fronts only while moving: a halted follower would take the inner
                 # edges of its leader driving off
@@ -345,6 +351,8 @@ class Tracker:
         for tr in done:
             self.active.remove(tr)
             self._finish(tr, open_end=False)
+        if self.ground_m is not None and nr and (fe or ee) and t >= self.start_frames:
+            self._inner_births(t, st, en, fe + ee)
         # births
         if nr and not all(taken):
             start_phase = t < self.start_frames
@@ -418,6 +426,44 @@ class Tracker:
                     rear_most = min((x.s for x in self.active if not stuck(x)), default=math.inf)
                 rear_most = min(rear_most, float(e))
 
+    def _inner_births(self, t: int, st: list[int], en: list[int], cands: list[int]) -> None:
+        """Tracks for fronts hidden in the merged strand of the vehicle ahead (calibrated).
+
+        A candidate front (an end of the less merged mask, or an edge cut) inside a strand
+        and inside the birth zone starts a track when the vehicle ahead of it is moving and
+        no track is within ``inner_spacing_m`` on the ground (much more than a car and its
+        gap: a platoon whose followers no track follows). Such tracks must later drive
+        through the scanline to be kept (:func:`keep_track`).
+        """
+        g = self.ground_m
+        assert g is not None
+        p = self.p
+        spacing = p.inner_spacing_m
+        for c in sorted(set(cands), reverse=True):
+            if c > self.birth_zone or c < p.min_vehicle_px:
+                continue
+            if not any(st[j] + p.min_vehicle_px <= c <= en[j] for j in range(len(st))):
+                continue
+            # only inside a platoon on the move (a waiting queue's inner edges are static)
+            ahead = [tr for tr in self.active if tr.s > c]
+            if not ahead or min(ahead, key=lambda tr: tr.s).v < p.inner_leader_v_px:
+                continue
+            gc = float(g[min(c, self.L - 1)])
+            if any(abs(float(g[min(round(tr.s), self.L - 1)]) - gc) < spacing for tr in self.active):
+                continue
+            tr = _Track(tid=self._next, s=float(c), v=0.0, born=t, last_det=t, last_support=t,
+                        start_born=False, s_birth=float(c), inner=True)  # fmt: skip
+            self._next += 1
+            tr.n_det = 1
+            tr.frames.append(t)
+            tr.fronts.append(float(c))
+            tr.rears.append(math.nan)
+            tr.det.append(True)
+            tr.sup.append(True)
+            tr.moving.append(False)
+            tr.own.append(False)
+            self.active.append(tr)
+
     def _finish(self, tr: _Track, open_end: bool) -> None:
         if not tr.confirmed:
             return
@@ -443,6 +489,7 @@ class Tracker:
                 open_end=open_end,
                 reason=tr.reason or ("end-of-video" if open_end else ""),
                 late=tr.late,
+                inner=tr.inner,
             )
         )
 
@@ -707,6 +754,9 @@ def keep_track(raw: RawTrack, length: int, fps: float, params: EngineParams) -> 
     if raw.moving_own_frac < params.min_own_frac:
         # its front moved inside its leader's strand nearly all the time: an inner edge of
         # the leader (windscreen, roof, the body of a tall vehicle in perspective)
+        return False
+    if raw.inner and not (raw.exited or raw.open_end):
+        # born inside another vehicle's strand: only a vehicle that drives through counts
         return False
     prog = float(raw.fronts[raw.det].max() - raw.fronts[raw.det].min())
     if raw.exited or prog >= params.min_track_progress_frac * length:

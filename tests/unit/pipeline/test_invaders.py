@@ -131,3 +131,52 @@ def test_merged_fragment_keeps_the_exit_of_the_other() -> None:
     t = out[0]
     assert t.exited and t.rows[0] == 0.0 and int(t.frames[-1]) == 189
     assert np.all(np.diff(t.frames) == 1) and np.all(np.diff(t.rows) >= 0)
+
+
+def _platoon_runs(n: int, gap_rows: int) -> tuple[tuple[np.ndarray, ...], tuple[np.ndarray, ...]]:
+    """Two vehicles 20 rows long driving at 3 rows/frame, ``gap_rows`` apart (front to
+    front), merged into one strand; the less merged mask shows the follower's front."""
+    cols, st, en, fcols, fst, fen = [], [], [], [], [], []
+    for t in range(n):
+        lead = 25 + 3 * t
+        fol = lead - gap_rows
+        if lead >= 300:
+            break
+        a = max(0, fol - 20)
+        cols.append(t)
+        st.append(a)
+        en.append(lead)
+        if fol > 0:
+            fcols += [t, t]
+            fst += [a, max(a, lead - 20)]
+            fen += [fol, lead]
+        else:
+            fcols.append(t)
+            fst.append(max(0, lead - 20))
+            fen.append(lead)
+    i64 = lambda x: np.asarray(x, dtype=np.int64)  # noqa: E731
+    return (i64(cols), i64(st), i64(en)), (i64(fcols), i64(fst), i64(fen))
+
+
+def test_calibrated_tracker_finds_the_follower_hidden_in_a_moving_platoon() -> None:
+    from pipeline.config import EngineParams
+    from pipeline.trajectory import Tracker, keep_track
+
+    p = EngineParams(start_birth_s=0.0)
+    runs, fine = _platoon_runs(120, gap_rows=40)
+
+    def tracks(ground: bool) -> int:
+        tr = Tracker(300, 30.0, p)
+        if ground:
+            tr.ground_m = np.arange(300, dtype=np.float64) * 0.5  # 40 rows = 20 m apart
+        tr.step_block(0, 120, *runs, fine)
+        return sum(keep_track(r, 300, 30.0, p) and r.exited for r in tr.finish())
+
+    assert tracks(ground=False) == 1  # pixels only: the follower's strand never shows alone
+    assert tracks(ground=True) == 2
+    # a second front 10 m behind (an inner edge of a bus) starts nothing
+    runs, fine = _platoon_runs(120, gap_rows=20)
+    tr = Tracker(300, 30.0, p)
+    tr.ground_m = np.arange(300, dtype=np.float64) * 0.5
+    tr.step_block(0, 120, *runs, fine)
+    assert sum(keep_track(r, 300, 30.0, p) for r in tr.finish()) == 1
