@@ -399,32 +399,32 @@ class Tracker:
                 # fragments of it (its shadow, or its body seen before its front)
                 for tr in [tr for tr in self.active if tr.s < a and stuck(tr)]:
                     self.active.remove(tr)
-                tr = _Track(
-                    tid=self._next,
-                    s=float(e),
-                    v=0.0,
-                    born=t,
-                    last_det=t,
-                    last_support=t,
-                    start_born=start_phase,
-                    s_birth=float(e),
-                    late=late,
-                )
-                self._next += 1
-                tr.n_det = 1
-                tr.rear = float(a)
+                tr = self._spawn(t, float(e), float(a), start_born=start_phase, late=late)
                 tr.strength = e - a + 1
-                tr.frames.append(t)
-                tr.fronts.append(float(e))
-                tr.rears.append(float(a))
-                tr.det.append(True)
-                tr.sup.append(True)
-                tr.moving.append(False)
-                tr.own.append(True)
-                self.active.append(tr)
                 if rear_most == math.inf:
                     rear_most = min((x.s for x in self.active if not stuck(x)), default=math.inf)
                 rear_most = min(rear_most, float(e))
+
+    def _spawn(
+        self, t: int, front: float, rear: float, *, start_born: bool, late: bool = False,
+        inner: bool = False,
+    ) -> _Track:  # fmt: skip
+        """A new track at ``front``, measured once in frame ``t`` (on its own strand unless
+        ``inner``), added to the active ones."""
+        tr = _Track(tid=self._next, s=front, v=0.0, born=t, last_det=t, last_support=t,
+                    start_born=start_born, s_birth=front, late=late, inner=inner)  # fmt: skip
+        self._next += 1
+        tr.n_det = 1
+        tr.rear = rear
+        tr.frames.append(t)
+        tr.fronts.append(front)
+        tr.rears.append(rear)
+        tr.det.append(True)
+        tr.sup.append(True)
+        tr.moving.append(False)
+        tr.own.append(not inner)
+        self.active.append(tr)
+        return tr
 
     def _inner_births(self, t: int, st: list[int], en: list[int], cands: list[int]) -> None:
         """Tracks for fronts hidden in the merged strand of the vehicle ahead (calibrated).
@@ -451,18 +451,7 @@ class Tracker:
             gc = float(g[min(c, self.L - 1)])
             if any(abs(float(g[min(round(tr.s), self.L - 1)]) - gc) < spacing for tr in self.active):
                 continue
-            tr = _Track(tid=self._next, s=float(c), v=0.0, born=t, last_det=t, last_support=t,
-                        start_born=False, s_birth=float(c), inner=True)  # fmt: skip
-            self._next += 1
-            tr.n_det = 1
-            tr.frames.append(t)
-            tr.fronts.append(float(c))
-            tr.rears.append(math.nan)
-            tr.det.append(True)
-            tr.sup.append(True)
-            tr.moving.append(False)
-            tr.own.append(False)
-            self.active.append(tr)
+            self._spawn(t, float(c), math.nan, start_born=False, inner=True)
 
     def _finish(self, tr: _Track, open_end: bool) -> None:
         if not tr.confirmed:
