@@ -43,7 +43,8 @@ def main() -> int:
     simt = [sys.executable, "-m", "simt"]
     work = args.work or Path(tempfile.mkdtemp(prefix="simt-acc-"))
     rows = []
-    pooled = {"truth": 0, "detected_err": 0, "events": 0, "matched": 0}
+    pooled = {"truth": 0, "detected": 0, "detected_err": 0, "events": 0, "matched": 0}
+    lost: dict[str, int] = {}
     for seed in args.seeds:
         scene = work / f"seed{seed}"
         t0 = time.perf_counter()
@@ -54,11 +55,14 @@ def main() -> int:
              "--calibration", str(scene / "camera.json"), "--out", str(scene / "run")])  # fmt: skip
         t2 = time.perf_counter()
         run([*simt, "evaluate", "--truth", str(scene), "--trajectories", str(scene / "run" / "trajectories.csv"),
-             "--out", str(scene / "eval.json")])  # fmt: skip
+             "--out", str(scene / "eval.json"), "--events", str(scene / "events.csv")])  # fmt: skip
         total = json.loads((scene / "eval.json").read_text())["total"]
         per = json.loads((scene / "eval.json").read_text())["scanlines"]
         err = sum(abs(s["detected_count"] - s["truth_count"]) for s in per)
         pooled["truth"] += total["truth_count"]
+        pooled["detected"] += total["detected_count"]
+        for k, n in total.get("lost_events", {}).items():
+            lost[k] = lost.get(k, 0) + n
         pooled["detected_err"] += err
         pooled["events"] += total["truth_events"]
         pooled["matched"] += total["matched_events"]
@@ -86,12 +90,21 @@ def main() -> int:
     summary = {
         "seeds": rows,
         "pooled_count_accuracy_per_scanline_abs": 1 - pooled["detected_err"] / max(1, pooled["truth"]),
+        "pooled_count_accuracy_total": 1
+        - abs(pooled["detected"] - pooled["truth"]) / max(1, pooled["truth"]),
         "pooled_time_accuracy": pooled["matched"] / max(1, pooled["events"]),
+        "pooled_lost_events": lost,
         "targets": {"count_accuracy": 0.97, "time_accuracy": 0.95},
     }
     print(
-        f"pooled: count accuracy {100 * summary['pooled_count_accuracy_per_scanline_abs']:.2f} % "
+        f"pooled: count accuracy {100 * summary['pooled_count_accuracy_total']:.2f} % (total), "
+        f"{100 * summary['pooled_count_accuracy_per_scanline_abs']:.2f} % "
         f"(sum of per-scanline |errors|), point-level time accuracy {100 * summary['pooled_time_accuracy']:.2f} %"
+    )
+    n_ev = max(1, pooled["events"])
+    print(
+        "truth events not matched, by cause (each scene's events.csv lists them): "
+        + ", ".join(f"{k} {n} ({100 * n / n_ev:.1f} %)" for k, n in lost.items())
     )
     if args.json:
         args.json.write_text(json.dumps(summary, indent=2))

@@ -34,6 +34,9 @@ IntArray = npt.NDArray[np.int64]
 
 _BIG = 1e9
 
+#: Why a truth event was not matched (see :func:`evaluate`, ``events``).
+LOST_KINDS = ("no_track", "track_lacks_event", "off_early", "off_late")
+
 
 @dataclass(frozen=True)
 class Track:
@@ -86,6 +89,7 @@ class ScanlineReport:
     time_errors_s: list[float] = field(default_factory=list)
     pos_errors_px: list[float] = field(default_factory=list)
     pos_errors_ground_px: list[float] = field(default_factory=list)
+    lost: dict[str, int] = field(default_factory=lambda: dict.fromkeys(LOST_KINDS, 0))
 
     @property
     def count_accuracy(self) -> float:
@@ -123,6 +127,7 @@ class ScanlineReport:
             "position_error_p95_px": _pct(self.pos_errors_px, 95),
             "position_error_ground_median_px": _pct(self.pos_errors_ground_px, 50),
             "position_error_samples": len(self.pos_errors_px),
+            "lost_events": dict(self.lost),
         }
 
 
@@ -315,6 +320,38 @@ def match_tracks(
     return [(int(r), int(c)) for r, c in zip(ri, ci, strict=True) if cost[r, c] < _BIG]
 
 
+def _event_row(
+    e: Event,
+    matched: tuple[float, str] | None,
+    track_id: str | None,
+    own_ev: Mapping[str, Mapping[str, float | None]],
+) -> dict[str, Any]:
+    """One truth event and what became of it."""
+    row: dict[str, Any] = {
+        "scanline_id": e.scanline_id,
+        "vehicle_id": e.track_id,
+        "kind": e.kind,
+        "truth_time_s": e.time_s,
+        "detected_time_s": None,
+        "error_s": None,
+        "track_id": track_id,
+        "outcome": "matched",
+    }
+    if matched is not None:
+        row.update(detected_time_s=matched[0], error_s=matched[0] - e.time_s, track_id=matched[1])
+        return row
+    if track_id is None:
+        row["outcome"] = "no_track"
+        return row
+    val = own_ev[track_id][e.kind]
+    if val is None:
+        row["outcome"] = "track_lacks_event"
+        return row
+    row.update(detected_time_s=val, error_s=val - e.time_s)
+    row["outcome"] = "off_early" if val < e.time_s else "off_late"
+    return row
+
+
 def evaluate(
     truth_tracks: Sequence[Track],
     truth_events: Sequence[Event],
@@ -353,13 +390,21 @@ def evaluate(
     Returns
     -------
     dict
-        ``{"scanlines": [...], "total": {...}, "unknown_scanlines": [...], "params": {...}}``.
+        ``{"scanlines": [...], "total": {...}, "unknown_scanlines": [...], "events": [...],
+        "params": {...}}``. Each scanline and the total count their ``lost_events`` by cause;
+        ``events`` has one row per truth event: ``scanline_id, vehicle_id, kind,
+        truth_time_s, detected_time_s, error_s, track_id, outcome``. The outcome is
+        ``matched``, or why not: ``no_track`` (no detected track follows the vehicle, by
+        :func:`match_tracks`), ``track_lacks_event`` (its track starts inside / ends before the
+        end point), ``off_early`` / ``off_late`` (its track has the event, more than the
+        tolerance away, or it was taken by another truth event).
     """
     tt = [t for t in truth_tracks if t.frame.size >= min_frames]
     dt_ = [d for d in detected_tracks if d.frame.size >= min_frames]
     sids = list(lengths_px)
     unknown = sorted({d.scanline_id for d in dt_} - set(sids))
     reports: list[ScanlineReport] = []
+    events_out: list[dict[str, Any]] = []
     for sid in sids:
         rep = ScanlineReport(sid)
         t_sl = [t for t in tt if t.scanline_id == sid]
@@ -368,9 +413,11 @@ def evaluate(
         rep.detected_count = len({d.id for d in d_sl})
         rep.truth_tracks = len(t_sl)
         length = float(lengths_px[sid])
-        det_ev: dict[str, list[float]] = {"entry": [], "exit": []}
+        det_ev: dict[str, list[tuple[float, str]]] = {"entry": [], "exit": []}
+        own_ev: dict[str, dict[str, float | None]] = {}
         for d in d_sl:
             en, ex = track_events(d, length, edge_px)
+            own_ev[d.id] = {"entry": en, "exit": ex}
             for kind, val in (("entry", en), ("exit", ex)):
                 if val is None:
                     continue
@@ -378,15 +425,23 @@ def evaluate(
                     clip_range_s[0] < val <= clip_range_s[1] + 1e-6
                 ):
                     continue
-                det_ev[kind].append(val)
+                det_ev[kind].append((val, d.id))
+        pairs = match_tracks(t_sl, d_sl, gate_px)
+        track_of = {t_sl[i].id: d_sl[j].id for i, j in pairs}
         for kind in ("entry", "exit"):
-            tru = [e.time_s for e in truth_events if e.scanline_id == sid and e.kind == kind]
+            tev = [e for e in truth_events if e.scanline_id == sid and e.kind == kind]
+            tru = [e.time_s for e in tev]
             rep.truth_events += len(tru)
             rep.detected_events += len(det_ev[kind])
-            m = match_times(tru, det_ev[kind], tolerance_s)
+            m = match_times(tru, [v for v, _ in det_ev[kind]], tolerance_s)
             rep.matched_events += len(m)
             rep.time_errors_s += [x[2] for x in m]
-        pairs = match_tracks(t_sl, d_sl, gate_px)
+            got = {i: det_ev[kind][j] for i, j, _ in m}
+            for i, e in enumerate(tev):
+                row = _event_row(e, got.get(i), track_of.get(e.track_id), own_ev)
+                if row["outcome"] != "matched":
+                    rep.lost[str(row["outcome"])] += 1
+                events_out.append(row)
         rep.matched_tracks = len(pairs)
         for i, j in pairs:
             t, d = t_sl[i], d_sl[j]
@@ -408,6 +463,8 @@ def evaluate(
         tot.time_errors_s += r.time_errors_s
         tot.pos_errors_px += r.pos_errors_px
         tot.pos_errors_ground_px += r.pos_errors_ground_px
+        for k, n in r.lost.items():
+            tot.lost[k] += n
     accs = [r.time_accuracy for r in reports if r.time_accuracy is not None]
     total = tot.as_dict()
     total["time_accuracy_mean"] = float(np.mean(accs)) if accs else None
@@ -415,6 +472,7 @@ def evaluate(
         "scanlines": [r.as_dict() for r in reports],
         "total": total,
         "unknown_scanlines": unknown,
+        "events": events_out,
         "params": {
             "tolerance_s": tolerance_s,
             "edge_px": edge_px,

@@ -114,6 +114,29 @@ def test_position_shift() -> None:
     assert evaluate(truth, ev, far, {"A": L})["total"]["matched_tracks"] == 0
 
 
+def test_lost_events_say_why() -> None:
+    """Each unmatched truth event gets its cause: no track, track lacks it, early or late."""
+    truth, ev = _truth(4)
+    inside = truth[1].s_px > 60  # starts 60 px inside the scanline (no entry), otherwise exact
+    det = [
+        truth[0],  # perfect
+        Track("late_start", "A", truth[1].frame[inside], truth[1].time_s[inside], truth[1].s_px[inside]),
+        _track("slow", 2.0 + 5.0 * 2 + 1.0, 52.0 + 3 * 2),  # 1 s late everywhere
+    ]  # vehicle v3: not detected at all
+    rep = evaluate(truth, ev, _relabel(det), {"A": L}, gate_px=100.0)
+    out = {(e["vehicle_id"], e["kind"]): e for e in rep["events"]}
+    assert len(rep["events"]) == 8
+    assert out[("v0", "entry")]["outcome"] == out[("v0", "exit")]["outcome"] == "matched"
+    assert out[("v1", "entry")]["outcome"] == "track_lacks_event"
+    assert out[("v1", "exit")]["outcome"] == "matched"
+    assert out[("v2", "entry")]["outcome"] == "off_late"
+    assert out[("v2", "entry")]["error_s"] == pytest.approx(1.0, abs=0.15)
+    assert out[("v3", "entry")]["outcome"] == out[("v3", "exit")]["outcome"] == "no_track"
+    lost = rep["total"]["lost_events"]
+    assert lost == {"no_track": 2, "track_lacks_event": 1, "off_early": 0, "off_late": 2}
+    assert sum(lost.values()) == rep["total"]["truth_events"] - rep["total"]["matched_events"]
+
+
 def test_one_to_one_event_matching() -> None:
     # two detections near one truth event: only one matches
     assert len(match_times([10.0], [10.1, 10.2], 0.5)) == 1
@@ -284,6 +307,23 @@ def test_evaluate_cli_perfect_and_missing(
     )
     rep = json.loads(out.read_text())
     assert rep["total"]["detected_count"] == rep["total"]["truth_count"] - 1
+    # EVENTS.csv: a missing vehicle's events have no track
+    with (gt / "truth_events.csv").open() as fh:
+        gone = next(r["vehicle_id"] for r in csv.DictReader(fh) if r["entry_time_s"])
+    _write_traj(missing, rows, drop={gone})
+    events = tmp_path / "events.csv"
+    argv = ["evaluate", "--truth", str(gt), "--trajectories", str(missing), "--events", str(events)]
+    assert _run(argv) == 0
+    with events.open() as fh:
+        ev_rows = list(csv.DictReader(fh))
+    assert list(ev_rows[0]) == [
+        "scanline_id", "vehicle_id", "kind", "truth_time_s", "detected_time_s", "error_s",
+        "track_id", "outcome",
+    ]  # fmt: skip
+    gone_rows = [r for r in ev_rows if r["vehicle_id"] == gone]
+    assert gone_rows and {r["outcome"] for r in gone_rows} == {"no_track"}
+    assert {r["outcome"] for r in ev_rows if r["vehicle_id"] != gone} <= {"matched"}
+    assert "events not matched: no track" in capsys.readouterr().out
 
 
 def test_evaluate_cli_bad_input(

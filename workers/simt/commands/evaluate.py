@@ -78,6 +78,14 @@ def register(subparsers: Any) -> None:
         default=1,
         help="ignore tracks shorter than this many frames (default 1)",
     )
+    p.add_argument(
+        "--events",
+        type=Path,
+        default=None,
+        metavar="EVENTS.csv",
+        help="write one row per truth event: what became of it (matched, no_track, "
+        "track_lacks_event, off_early, off_late) with the times and the track id",
+    )
     p.add_argument("--json", action="store_true", help="print the JSON report instead of the table")
     p.set_defaults(handler=run)
 
@@ -232,11 +240,45 @@ def format_table(report: dict[str, Any]) -> str:
         f"{_pct(tot['time_accuracy']).strip()} % pooled / {_pct(tot['time_accuracy_mean']).strip()} % mean of scanlines "
         f"(±{report['params']['tolerance_s']:g} s)"
     )
+    lost = tot.get("lost_events") or {}
+    if any(lost.values()):
+        lines.append(
+            "events not matched: "
+            + ", ".join(f"{k.replace('_', ' ')} {n}" for k, n in lost.items())
+            + " (--events EVENTS.csv lists them)"
+        )
     if report["unknown_scanlines"]:
         lines.append(
             f"note: scanline ids not in the truth were ignored: {', '.join(report['unknown_scanlines'])}"
         )
     return "\n".join(lines)
+
+
+EVENT_COLUMNS = (
+    "scanline_id",
+    "vehicle_id",
+    "kind",
+    "truth_time_s",
+    "detected_time_s",
+    "error_s",
+    "track_id",
+    "outcome",
+)
+
+
+def write_events(path: Path, events: list[dict[str, Any]]) -> None:
+    """EVENTS.csv: one row per truth event (empty cells where there is no value)."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with path.open("w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(EVENT_COLUMNS)
+        for e in events:
+            w.writerow(
+                [
+                    "" if e[c] is None else (f"{e[c]:.4f}" if isinstance(e[c], float) else e[c])
+                    for c in EVENT_COLUMNS
+                ]
+            )
 
 
 def run(args: argparse.Namespace) -> int:
@@ -264,6 +306,13 @@ def run(args: argparse.Namespace) -> int:
     )
     report["truth"] = inp["truth_csv"]
     report["trajectories"] = str(args.trajectories)
+    events = report.pop("events")
+    if args.events is not None:
+        try:
+            write_events(args.events, events)
+        except OSError as exc:
+            print(f"simt evaluate: cannot write {args.events}: {exc}", file=sys.stderr)
+            return 2
     if args.out is not None:
         try:
             args.out.parent.mkdir(parents=True, exist_ok=True)
