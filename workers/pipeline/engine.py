@@ -474,14 +474,18 @@ class ScanlineEngine:
         }
 
 
-def _ground_arclength(camera: Camera, pix: I64) -> F64:
-    """Ground distance (metres) of each scanline pixel from the first one."""
+def _ground_arclength(camera: Camera, pix: I64) -> F64 | None:
+    """Ground distance (metres) of each scanline pixel from the first one.
+
+    Pixels whose ray misses the ground take the position of their neighbours along the line;
+    None when fewer than half of the scanline meets the ground (no metric reasoning there).
+    """
     from pipeline.georef import metres_per_unit
 
     g = camera.pixel_to_ground(pix.astype(np.float64))
     ok = np.isfinite(g).all(axis=1)
-    if ok.sum() < 2:
-        return np.arange(pix.shape[0], dtype=np.float64) * np.inf
+    if ok.sum() < max(2, 0.5 * pix.shape[0]):
+        return None
     idx = np.arange(pix.shape[0])
     for k in range(3):
         g[:, k] = np.interp(idx, idx[ok], g[ok, k])

@@ -180,3 +180,18 @@ def test_calibrated_tracker_finds_the_follower_hidden_in_a_moving_platoon() -> N
     tr.ground_m = np.arange(300, dtype=np.float64) * 0.5
     tr.step_block(0, 120, *runs, fine)
     assert sum(keep_track(r, 300, 30.0, p) for r in tr.finish()) == 1
+
+
+def test_scanline_above_the_horizon_gets_no_ground_map() -> None:
+    from pipeline.engine import _ground_arclength
+
+    cam = _camera()
+    on_road = np.rint(_pixels(cam, np.column_stack([np.zeros(50), np.linspace(5, 30, 50), np.zeros(50)])))
+    g = _ground_arclength(cam, on_road.astype(np.int64))
+    assert g is not None and g[0] == 0.0 and abs(g[-1] - 25.0) < 0.5
+    # a camera looking near the horizon: a line drawn above it never meets the road
+    flat = make_camera(yaw=0.0, tilt=85.0, height=12.0)
+    v_sky = int(flat.horizon_v(1350.0)) - 20
+    assert v_sky > 0
+    sky = np.column_stack([np.arange(1300, 1350), np.full(50, v_sky)]).astype(np.int64)
+    assert _ground_arclength(flat, sky) is None
