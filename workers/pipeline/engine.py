@@ -131,8 +131,11 @@ class ScanlineEngine:
         Frames the video announces: a short clip is cut into ``window_splits`` windows of at
         least ``min_window_s`` (see :class:`~pipeline.config.EngineParams`).
     camera : Camera, optional
-        The calibration, when known: adjacent-lane de-duplication then asks whether a track
-        looks through the body of the neighbour lane's vehicle (:mod:`pipeline.invaders`).
+        The calibration, when known. Three steps then reason in metres: adjacent-lane
+        de-duplication asks whether a track looks through the body of the neighbour lane's
+        vehicle (:mod:`pipeline.invaders`), waiting fronts of one lane closer than a car are
+        merged (:func:`merge_standing_edges`), and fronts hidden in a moving platoon start
+        tracks (``inner_births``).
 
     Raises
     ------
