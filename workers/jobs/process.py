@@ -15,7 +15,7 @@ import uuid
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import numpy.typing as npt
@@ -25,6 +25,9 @@ from pipeline.config import EngineParams
 from pipeline.engine import EngineTrack, ScanlineEngine
 from pipeline.errors import CalibrationError, ScanlineError, SimtError
 from pipeline.scanline import Scanline
+
+if TYPE_CHECKING:
+    from pipeline.calibration.model import Calibration
 
 PICTURE_BUDGET = 32 << 20  # bytes of BGR STmap pictures rendered at the same time
 
@@ -141,8 +144,7 @@ def process_video(
     t0 = time.perf_counter()
     if not scanlines:
         raise ScanlineError("at least one scanline is needed")
-    if calibration is not None:
-        _check_calibration(calibration)
+    camera = _parse_calibration(calibration) if calibration is not None else None
 
     def report(frac: float, stage: str) -> None:
         if progress is not None:
@@ -156,7 +158,7 @@ def process_video(
             (reader.width, reader.height),
             params,
             reader.expected_frames or None,
-            camera=_camera(calibration),
+            camera=camera,
         )
         expected = max(reader.expected_frames, 1)
         report(0.0, "decode")
@@ -179,9 +181,9 @@ def process_video(
                 sid,
             )
     tracks = [_to_result(t, fps) for t in etracks]
-    if calibration is not None:
+    if camera is not None:
         report(0.93, "georeference")
-        _georeference(tracks, calibration)
+        _georeference(tracks, camera)
     if stmap_sink is not None:
         from pipeline.render import render_stmap
 
@@ -230,39 +232,27 @@ def _to_result(t: EngineTrack, fps: float) -> TrackResult:
     )
 
 
-def _camera(calibration: dict[str, Any] | None) -> Any:
-    """The parsed calibration for the engine (None without one)."""
-    if calibration is None:
-        return None
-    from pipeline.georef import _as_calibration
+def _parse_calibration(calibration: dict[str, Any]) -> Calibration:
+    """Parse CALIB.json once, before decoding (a clear error when it cannot be used).
 
-    return _as_calibration(calibration)
+    The result serves the engine (metric counting) and the georeferencing.
+    """
+    from pipeline.calibration.model import Calibration  # scipy: only when calibrated
 
-
-def _check_calibration(calibration: dict[str, Any]) -> None:
-    """Fail before decoding when the calibration cannot be parsed."""
     try:
-        from pipeline.calibration.model import (  # type: ignore[import-not-found,unused-ignore]
-            Calibration,
-        )
-    except ImportError:  # pragma: no cover - the calibration module is another part
-        return
-    try:
-        Calibration.from_json(calibration)
+        return Calibration.from_json(calibration)
     except SimtError:
         raise
     except (KeyError, ValueError, TypeError) as exc:
         raise CalibrationError(f"calibration cannot be used: {exc}") from exc
 
 
-def _georeference(tracks: list[TrackResult], calibration: dict[str, Any]) -> None:
-    try:
-        from pipeline import georef  # type: ignore[attr-defined,unused-ignore]
-    except ImportError as exc:  # pragma: no cover - depends on another module being present
-        raise CalibrationError(f"georeferencing is not available: {exc}") from exc
+def _georeference(tracks: list[TrackResult], camera: Calibration) -> None:
+    from pipeline import georef
+
     for t in tracks:
         try:
-            w = georef.georeference_track(calibration, t.time_s, t.u, t.v)
+            w = georef.georeference_track(camera, t.time_s, t.u, t.v)
         except SimtError:
             raise
         except (KeyError, ValueError, TypeError) as exc:

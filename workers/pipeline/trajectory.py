@@ -438,20 +438,23 @@ class Tracker:
         g = self.ground_m
         assert g is not None
         p = self.p
-        spacing = p.inner_spacing_m
+        last = self.L - 1
+        # (row, ground metres, speed) of the active fronts, upstream first; births join them
+        fronts = sorted((tr.s, float(g[min(round(tr.s), last)]), tr.v) for tr in self.active)
         for c in sorted(set(cands), reverse=True):
             if c > self.birth_zone or c < p.min_vehicle_px:
                 continue
             if not any(st[j] + p.min_vehicle_px <= c <= en[j] for j in range(len(st))):
                 continue
             # only inside a platoon on the move (a waiting queue's inner edges are static)
-            ahead = [tr for tr in self.active if tr.s > c]
-            if not ahead or min(ahead, key=lambda tr: tr.s).v < p.inner_leader_v_px:
+            ahead = next((f for f in fronts if f[0] > c), None)
+            if ahead is None or ahead[2] < p.inner_leader_v_px:
                 continue
-            gc = float(g[min(c, self.L - 1)])
-            if any(abs(float(g[min(round(tr.s), self.L - 1)]) - gc) < spacing for tr in self.active):
+            gc = float(g[min(c, last)])
+            if any(abs(gm - gc) < p.inner_spacing_m for _, gm, _ in fronts):
                 continue
             self._spawn(t, float(c), math.nan, start_born=False, inner=True)
+            fronts = sorted([*fronts, (float(c), gc, 0.0)])
 
     def _finish(self, tr: _Track, open_end: bool) -> None:
         if not tr.confirmed:
