@@ -183,7 +183,7 @@ def process_video(
     tracks = [_to_result(t, fps) for t in etracks]
     if camera is not None:
         report(0.93, "georeference")
-        _georeference(tracks, camera)
+        _georeference(tracks, camera, scanlines)
     if stmap_sink is not None:
         from pipeline.render import render_stmap
 
@@ -247,12 +247,29 @@ def _parse_calibration(calibration: dict[str, Any]) -> Calibration:
         raise CalibrationError(f"calibration cannot be used: {exc}") from exc
 
 
-def _georeference(tracks: list[TrackResult], camera: Calibration) -> None:
-    from pipeline import georef
+def _georeference(
+    tracks: list[TrackResult], camera: Calibration, scanlines: list[Scanline]
+) -> None:
+    """World columns per track: the ground front point under a nominal vehicle profile.
 
+    The tracked ``s_px`` is the strand's leading image edge; :class:`FrontModel` turns it into
+    the vehicle's ground front point (removing the roof parallax of receding vehicles). Where
+    a scanline's model cannot be built (it barely meets the ground), the front pixel's own
+    ray is used.
+    """
+    from pipeline import georef
+    from pipeline.silhouette import FrontModel
+
+    units_per_m = 1.0 / georef.metres_per_unit(camera.crs)
+    models = {s.id: FrontModel(camera, s.points, units_per_m=units_per_m) for s in scanlines}
     for t in tracks:
         try:
-            w = georef.georeference_track(camera, t.time_s, t.u, t.v)
+            fm = models.get(t.scanline_id)
+            X = fm.ground_front(t.s_px) if fm is not None and fm.valid else None
+            if X is not None and np.isfinite(X).all():
+                w = georef.georeference_points(camera, t.time_s, X)
+            else:
+                w = georef.georeference_track(camera, t.time_s, t.u, t.v)
         except SimtError:
             raise
         except (KeyError, ValueError, TypeError) as exc:

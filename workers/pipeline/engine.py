@@ -21,7 +21,7 @@ from __future__ import annotations
 import math
 import os
 from collections.abc import Callable, Iterator, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import cv2
 import numpy as np
@@ -55,7 +55,7 @@ from pipeline.strands import (
     shadow_fringes,
     time_difference,
 )
-from pipeline.trajectory import Tracker, keep_track, smooth_track
+from pipeline.trajectory import Tracker, clean_fronts, keep_track, smooth_track
 
 F64 = npt.NDArray[np.float64]
 I64 = npt.NDArray[np.int64]
@@ -98,6 +98,10 @@ class EngineTrack:
     exited: bool
     rows: F64 = field(repr=False)
     own_frac: float = 1.0
+    #: per frame: the front was measured (not coasted or extrapolated); empty when unknown
+    det: npt.NDArray[np.bool_] = field(
+        default_factory=lambda: np.zeros(0, dtype=bool), repr=False
+    )
 
 
 @dataclass
@@ -407,6 +411,7 @@ class ScanlineEngine:
                         exited=raw.exited,
                         rows=tj.rows,
                         own_frac=raw.moving_own_frac,
+                        det=tj.det,
                     )
                 )
         out = merge_duplicates(out, max(4.0, float(p.min_vehicle_px)), 0.8)
@@ -435,6 +440,8 @@ class ScanlineEngine:
                 ),
                 body_frac=p.dedup_body_frac,
             )
+        lanes = {ln.sl.id: ln for ln in self._lanes}
+        out = [_cleaned(t, lanes[t.scanline_id], self.fps) for t in out]
         order = {ln.sl.id: i for i, ln in enumerate(self._lanes)}
         out.sort(key=lambda t: (order[t.scanline_id], int(t.frames[0])))
         return out
@@ -755,6 +762,23 @@ def merge_standing_edges(
     return [t for k, t in enumerate(tracks) if not drop[k]]
 
 
+def _cleaned(t: EngineTrack, ln: _Lane, fps: float) -> EngineTrack:
+    """The track's output positions from :func:`pipeline.trajectory.clean_fronts`."""
+    rows = clean_fronts(t.frames, t.rows, t.det, fps)
+    if rows is t.rows or np.array_equal(rows, t.rows):
+        return t
+    idx = np.arange(ln.length, dtype=np.float64)
+    rear = np.minimum(t.rear_s_px, np.interp(rows, idx, ln.arclen))
+    return replace(
+        t,
+        rows=rows,
+        s_px=np.interp(rows, idx, ln.arclen),
+        u=np.interp(rows, idx, ln.pix[:, 0].astype(np.float64)),
+        v=np.interp(rows, idx, ln.pix[:, 1].astype(np.float64)),
+        rear_s_px=rear,
+    )
+
+
 def _events_evidence(t: EngineTrack, entry_rows: float = ENTRY_ROWS) -> tuple[int, float]:
     """Events a track has (entered at the first row, left at the last), then its evidence."""
     return int(t.rows[0] <= entry_rows) + int(t.exited), t.strength
@@ -793,6 +817,9 @@ def _absorb(keep: EngineTrack, other: EngineTrack, entry_rows: float = ENTRY_ROW
         exited=keep.exited or tail,
         rows=rows,
         own_frac=keep.own_frac,
+        det=np.concatenate([t.det[m] for t, m in parts])
+        if all(t.det.size == t.frames.size for t, _ in parts)
+        else np.zeros(0, dtype=bool),
     )
 
 

@@ -183,6 +183,44 @@ def georeference_track(
     world = pixels_to_world(cal, u, v, surface=surface)
     if world["x"].size != t.size:
         raise CalibrationError(f"time_s has {t.size} samples but u/v have {world['x'].size}")
+    return _with_kinematics(cal, t, world, params)
+
+
+def georeference_points(
+    calib: Mapping[str, Any] | Calibration, time_s: ArrayLike, xyz: ArrayLike, *,
+    params: KinematicsParams | None = None,
+) -> dict[str, FloatArray]:
+    """World columns and smoothed kinematics of a track already located in the world.
+
+    Used for the ground front points of :class:`pipeline.silhouette.FrontModel`.
+
+    Parameters
+    ----------
+    calib : mapping or Calibration
+    time_s : array_like, shape (N,)
+    xyz : array_like, shape (N, 3)
+        CRS coordinates; NaN rows stay NaN everywhere.
+    params : KinematicsParams, optional
+
+    Returns
+    -------
+    dict
+        As :func:`georeference_track`.
+    """
+    cal = _as_calibration(calib)
+    t = np.asarray(time_s, dtype=float).ravel()
+    X = np.asarray(xyz, dtype=float).reshape(-1, 3)
+    if X.shape[0] != t.size:
+        raise CalibrationError(f"time_s has {t.size} samples but xyz has {X.shape[0]}")
+    lon, lat = to_wgs84(cal.crs, X[:, 0], X[:, 1])
+    world = {"x": X[:, 0], "y": X[:, 1], "z": X[:, 2], "lon": lon, "lat": lat}
+    return _with_kinematics(cal, t, world, params)
+
+
+def _with_kinematics(
+    cal: Calibration, t: FloatArray, world: dict[str, FloatArray],
+    params: KinematicsParams | None,
+) -> dict[str, FloatArray]:
     scale = metres_per_unit(cal.crs)
     pos_m = np.column_stack([world["x"], world["y"], world["z"]]) * scale
     # subtract the first valid point to keep the polynomial fit well conditioned
@@ -198,4 +236,4 @@ def georeference_track(
     return {k: np.asarray(world[k], dtype=float) for k in WORLD_KEYS}
 
 
-__all__ = ["WORLD_KEYS", "georeference_track", "metres_per_unit", "pixels_to_world", "to_wgs84"]
+__all__ = ["WORLD_KEYS", "georeference_points", "georeference_track", "metres_per_unit", "pixels_to_world", "to_wgs84"]

@@ -631,12 +631,15 @@ class Trajectory:
     rear_rows : ndarray of float64, shape (N,)
         Rear row (NaN where unknown), never ahead of the front.
     raw : RawTrack
+    det : ndarray of bool, shape (N,)
+        Whether the front was measured in that frame (not coasted or extrapolated).
     """
 
     frames: I64
     rows: F64
     rear_rows: F64
     raw: RawTrack
+    det: npt.NDArray[np.bool_] = field(default_factory=lambda: np.zeros(0, dtype=bool))
 
 
 def isotonic_increasing(y: F64, w: F64) -> F64:
@@ -685,6 +688,7 @@ def smooth_track(raw: RawTrack, length: int, fps: float) -> Trajectory:
     y = isotonic_increasing(raw.fronts, w)
     y = np.clip(y, 0.0, length - 1.0)
     frames = raw.frames
+    det = raw.det.copy()
     rear = np.where(raw.det, np.minimum(raw.rears, y), np.nan)
     if raw.exited:
         y[-1] = length - 1.0
@@ -693,7 +697,7 @@ def smooth_track(raw: RawTrack, length: int, fps: float) -> Trajectory:
     if not raw.start_born and y.size > 2:
         head = _false_head(y, fps)
         if head > 0:
-            frames, y, rear = frames[head:], y[head:], rear[head:]
+            frames, y, rear, det = frames[head:], y[head:], rear[head:], det[head:]
     # extrapolate back to the entry point when first seen just after it
     if not raw.start_born and y[0] > 0.5 and frames[0] > 0:
         k = min(len(y) - 1, max(3, round(0.3 * fps)))
@@ -706,7 +710,171 @@ def smooth_track(raw: RawTrack, length: int, fps: float) -> Trajectory:
                 frames = np.concatenate([fb, frames])
                 y = np.concatenate([yb, y])
                 rear = np.concatenate([np.full(n_back, np.nan), rear])
-    return Trajectory(frames=frames, rows=y, rear_rows=rear, raw=raw)
+                det = np.concatenate([np.zeros(n_back, dtype=bool), det])
+    return Trajectory(frames=frames, rows=y, rear_rows=rear, raw=raw, det=det)
+
+
+LEAP_PX = 4.0  # a front this far (plus twice its motion) ahead of the last one has leapt
+HOLD_S = 0.3  # ... onto something static when it then advances at under half its speed
+STILL_PX = 1.5
+
+
+def reject_leaps(
+    frames: I64, fronts: F64, det: npt.NDArray[np.bool_], fps: float
+) -> tuple[F64, npt.NDArray[np.bool_]]:
+    """Drop measured fronts that leapt ahead of a moving vehicle onto something static.
+
+    A moving vehicle's strand that touches static clutter ahead (a marking the background
+    has not absorbed, the tail of a waiting queue) ends at the clutter: its front leaps
+    forward and then stays put (advances at less than half the vehicle's speed) while the
+    vehicle catches up. No vehicle does that (it would need an impossible acceleration and
+    then an impossible stop). Such fronts, from the leap until the front moves again, are
+    replaced by the straight line between the measurements around them and no longer count
+    as measured. Stalls, the mirror image, are treated alike (:func:`_reject_stalls`).
+
+    Parameters
+    ----------
+    frames : ndarray of int64, shape (N,)
+    fronts : ndarray of float64, shape (N,)
+    det : ndarray of bool, shape (N,)
+    fps : float
+
+    Returns
+    -------
+    fronts, det : ndarray
+        Copies with the leapt samples interpolated and unmarked.
+    """
+    idx = np.flatnonzero(det)
+    if idx.size < 6:
+        return fronts, det
+    yy = fronts[idx]
+    # both patterns need a jump between consecutive measurements: most tracks have none
+    cands = (np.flatnonzero(np.diff(yy) > LEAP_PX) + 1).tolist()
+    if not cands:
+        return fronts, det
+    f = frames[idx].astype(np.float64).tolist()
+    y = yy.tolist()
+    n = len(y)
+    hold = max(2.0, HOLD_S * fps)
+    reject = [False] * n
+    for k in cands:
+        if reject[k]:
+            continue
+        acc = _accepted_before(reject, k)
+        if not acc:
+            continue
+        v = _speed(f, y, acc)
+        last = acc[-1]
+        if v < 0.3 or y[k] - y[last] <= LEAP_PX + 2.0 * v * (f[k] - f[last]):
+            continue
+        # it holds until it advances, over the last HOLD_S, at half that speed again
+        m = k
+        j = k
+        while m + 1 < n:
+            while f[j] < f[m + 1] - hold:
+                j += 1
+            if y[m + 1] - y[j] > STILL_PX + 0.5 * v * (f[m + 1] - f[j]):
+                break
+            m += 1
+        if f[m] - f[k] >= hold and m + 1 < n:
+            for q in range(k, m + 1):
+                reject[q] = True
+    _reject_stalls(f, y, reject, hold, cands)
+    rej = np.asarray(reject, dtype=bool)
+    if not rej.any():
+        return fronts, det
+    out = fronts.copy()
+    d = det.copy()
+    bad = idx[rej]
+    good = idx[~rej]
+    out[bad] = np.interp(frames[bad], frames[good], fronts[good])
+    d[bad] = False
+    # coasted samples between rejected ones follow the same line
+    lo, hi = int(bad.min()), int(bad.max())
+    span = np.arange(lo, hi + 1)
+    span = span[~d[span]]
+    out[span] = np.interp(frames[span], frames[good], fronts[good])
+    return out, d
+
+
+def _accepted_before(reject: list[bool], k: int, count: int = 10) -> list[int]:
+    """Indices of the accepted measurements among the ``count`` before ``k``."""
+    return [q for q in range(max(0, k - count), k) if not reject[q]]
+
+
+def _speed(f: list[float], y: list[float], acc: list[int]) -> float:
+    """Mean front speed (px/frame) over measurements ``acc`` (whole-pixel rows: a slow
+    vehicle's per-frame steps are mostly 0 or 1, so not a median of steps)."""
+    if len(acc) >= 3 and f[acc[-1]] > f[acc[0]]:
+        return max(0.0, (y[acc[-1]] - y[acc[0]]) / (f[acc[-1]] - f[acc[0]]))
+    return 0.0
+
+
+def _reject_stalls(
+    f: list[float], y: list[float], reject: list[bool], hold: float, cands: list[int]
+) -> None:
+    """Mark fronts that stalled while their vehicle drove on (in place).
+
+    The mirror image of a leap: a moving front stops for ``HOLD_S`` or more (its vehicle
+    crosses rows where the strand is lost, such as markings the static-noise removal
+    rebuilt), then leaps ahead by about the distance the vehicle covered meanwhile. A
+    vehicle that really stopped starts gradually, and its first move does not make up for
+    the wait.
+    """
+    for k in cands:
+        m = k - 1
+        if reject[k] or reject[m]:
+            continue
+        i = m
+        while i > 0 and not reject[i - 1] and y[m] - y[i - 1] <= STILL_PX:
+            i -= 1
+        if i == 0 or f[m] - f[i] < hold:
+            continue
+        v = _speed(f, y, _accepted_before(reject, i + 1))
+        if (
+            v >= 0.3
+            and y[k] - y[m] > LEAP_PX + 2.0 * v * (f[k] - f[m])
+            and y[k] - y[i] >= 0.4 * v * (f[k] - f[i])
+        ):
+            for q in range(i + 1, m + 1):
+                reject[q] = True
+
+
+def clean_fronts(frames: I64, rows: F64, det: npt.NDArray[np.bool_], fps: float) -> F64:
+    """Output fronts of a finished track: leaps and stalls removed, gaps bridged.
+
+    Applied to the monotone rows of a track once counting and de-duplication are done (they
+    keep deciding on the rows as tracked); the result stays non-decreasing.
+    """
+    if det.size != rows.size:
+        return rows
+    y, d = reject_leaps(frames, rows, det, fps)
+    return np.maximum.accumulate(bridge_gaps(frames, y, d))
+
+
+def bridge_gaps(frames: I64, fronts: F64, det: npt.NDArray[np.bool_]) -> F64:
+    """Fronts between two measurements on the straight line joining them.
+
+    While unmeasured the tracker coasts a front on a prediction (at its speed, or at its
+    leader's when merged into the leader's strand, which is 0 behind a waiting queue). Once
+    the front is measured again, where the vehicle went in between is known better from both
+    ends: a vehicle that rolled on behind a standing queue did not stand still and then leap.
+    Samples before the first and after the last measurement are left as predicted.
+
+    Returns
+    -------
+    ndarray of float64
+        A copy of ``fronts``.
+    """
+    idx = np.flatnonzero(det)
+    out = fronts.copy()
+    if idx.size < 2:
+        return out
+    inner = np.arange(int(idx[0]), int(idx[-1]) + 1)
+    gap = inner[~det[inner]]
+    if gap.size:
+        out[gap] = np.interp(frames[gap], frames[idx], fronts[idx])
+    return out
 
 
 def _false_head(y: F64, fps: float, still_px: float = 2.0, fast: float = 1.0) -> int:

@@ -1,0 +1,147 @@
+"""Leading image edge → ground front point (roof parallax of receding vehicles), and leaps."""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+
+from pipeline.calibration.synthetic import make_camera
+from pipeline.georef import georeference_points, georeference_track
+from pipeline.silhouette import FrontModel, VehicleBox
+from pipeline.trajectory import reject_leaps
+
+
+def _camera():  # type: ignore[no-untyped-def]
+    # 9 m pole south of a road running north, f 1100 px at 1280x720
+    return make_camera(f=1100.0, size=(1280, 720), yaw=0.0, tilt=60.0, height=9.0,
+                       centre_xy=(0.0, -12.0))
+
+
+def _polyline(cam, y0: float, y1: float) -> np.ndarray:  # type: ignore[no-untyped-def]
+    pts = np.array([[0.0, y0, 0.0], [0.0, 0.5 * (y0 + y1), 0.0], [0.0, y1, 0.0]])
+    return np.asarray(cam.project(pts + cam.origin), dtype=np.float64)
+
+
+def _leading_edge(cam, poly: np.ndarray, front_y: float, heading: float,  # type: ignore[no-untyped-def]
+                  box: VehicleBox) -> float:
+    """Brute force: farthest of dense polyline samples inside any projected box of the car."""
+    seg = np.diff(poly, axis=0)
+    lens = np.hypot(seg[:, 0], seg[:, 1])
+    s = np.arange(0.0, lens.sum(), 0.05)
+    s0 = np.r_[0.0, np.cumsum(lens)]
+    uv = np.column_stack([np.interp(s, s0, poly[:, 0]), np.interp(s, s0, poly[:, 1])])
+    best = np.nan
+    for b0, b0_top, b1, hw, z0, z1 in box.boxes():
+        c = []
+        for bb, bt in ((b0, b0_top), (b1, b1)):
+            for side in (-hw, hw):
+                for z, back in ((z0, bb), (z1, bt)):
+                    c.append([side, front_y - heading * back, z])
+        q = cam.project(np.asarray(c) + cam.origin).astype(np.float32)
+        hull = cv2.convexHull(q)
+        inside = [cv2.pointPolygonTest(hull, (float(a), float(b)), False) >= 0 for a, b in uv]
+        if any(inside):
+            best = np.nanmax([best, s[np.flatnonzero(inside)[-1]]])
+    return float(best)
+
+
+def test_receding_vehicle_front_is_found_under_its_roof_edge() -> None:
+    cam = _camera()
+    poly = _polyline(cam, 0.0, 45.0)  # traffic drives away from the camera (north)
+    box = VehicleBox()
+    fm = FrontModel(cam, poly, box)
+    assert fm.valid
+    for y in (12.0, 20.0, 30.0):
+        lead = _leading_edge(cam, poly, y, 1.0, box)
+        X = fm.ground_front([lead])[0] - cam.origin
+        assert abs(X[1] - y) < 0.1 and abs(X[0]) < 0.05
+        # the plain ray through the edge pixel lands metres beyond the car
+        seg = np.diff(poly, axis=0)
+        s0 = np.r_[0.0, np.cumsum(np.hypot(seg[:, 0], seg[:, 1]))]
+        uv = np.array([[np.interp(lead, s0, poly[:, 0]), np.interp(lead, s0, poly[:, 1])]])
+        naive = cam.pixel_to_ground(uv)[0] - cam.origin
+        assert naive[1] - y > 1.0
+
+
+def test_approaching_vehicle_front_is_its_bumper() -> None:
+    cam = _camera()
+    poly = _polyline(cam, 45.0, 0.0)  # traffic drives towards the camera (south)
+    box = VehicleBox()
+    fm = FrontModel(cam, poly, box)
+    for y in (30.0, 15.0):
+        lead = _leading_edge(cam, poly, y, -1.0, box)
+        X = fm.ground_front([lead])[0] - cam.origin
+        assert abs(X[1] - y) < 0.1
+
+
+def test_speeds_of_a_receding_car_lose_the_parallax_bias() -> None:
+    cam = _camera()
+    poly = _polyline(cam, 0.0, 45.0)
+    box = VehicleBox()
+    fm = FrontModel(cam, poly, box)
+    t = np.arange(0.0, 2.0, 1 / 30)
+    ys = 10.0 + 12.0 * t  # 12 m/s
+    leads = np.array([_leading_edge(cam, poly, y, 1.0, box) for y in ys[::5]])
+    tt = t[::5]
+    w = georeference_points(cam, tt, fm.ground_front(leads))
+    seg = np.diff(poly, axis=0)
+    s0 = np.r_[0.0, np.cumsum(np.hypot(seg[:, 0], seg[:, 1]))]
+    naive = georeference_track(cam, tt, np.interp(leads, s0, poly[:, 0]),
+                               np.interp(leads, s0, poly[:, 1]))
+    mid = slice(2, -2)
+    assert np.all(np.abs(w["speed_mps"][mid] / 12.0 - 1.0) < 0.02)
+    assert np.median(naive["speed_mps"][mid]) / 12.0 > 1.08
+    assert np.all(np.isfinite(w["lon"])) and np.all(np.isfinite(w["lat"]))
+
+
+def test_scanline_above_the_horizon_gives_no_model() -> None:
+    cam = _camera()
+    h = cam.horizon_v(640.0)
+    fm = FrontModel(cam, np.array([[100.0, h - 20.0], [1200.0, h - 15.0]]))
+    assert not fm.valid
+    assert np.isnan(fm.ground_front([10.0])).all()
+
+
+def test_leap_onto_static_clutter_is_replaced_by_a_line() -> None:
+    fps = 30.0
+    frames = np.arange(100, dtype=np.int64)
+    truth = 0.6 * frames.astype(np.float64)
+    fronts = np.round(truth)
+    fronts[40:65] = np.round(truth[40]) + 15.0  # leapt onto a marking, held while catching up
+    det = np.ones(100, dtype=bool)
+    out, d = reject_leaps(frames, fronts, det, fps)
+    assert not d[40:62].any() and d[:40].all() and d[75:].all()
+    assert np.max(np.abs(out[:62] - truth[:62])) < 2.0
+    assert np.array_equal(out[75:], fronts[75:])
+
+
+def test_real_stops_and_catch_ups_are_kept() -> None:
+    fps = 30.0
+    frames = np.arange(120, dtype=np.int64)
+    # brakes smoothly to a standstill at frame 60 and waits
+    v = np.clip(1.2 * (1 - frames / 60.0), 0.0, None)
+    smooth_stop = np.round(np.cumsum(v))
+    det = np.ones(120, dtype=bool)
+    out, d = reject_leaps(frames, smooth_stop, det, fps)
+    assert d.all() and np.array_equal(out, smooth_stop)
+    # a front that lagged on an inner edge and jumps back onto the vehicle, which drives on
+    lagged = 1.0 * frames.astype(np.float64)
+    lagged[30:50] -= 12.0
+    out, d = reject_leaps(frames, lagged, det, fps)
+    assert d.all()
+
+
+def test_clean_fronts_bridges_coasted_gaps_and_stays_monotone() -> None:
+    from pipeline.trajectory import clean_fronts
+
+    frames = np.arange(60, dtype=np.int64)
+    rows = np.minimum(frames * 1.0, 200.0)
+    det = np.ones(60, dtype=bool)
+    # coasted at the waiting leader's speed (0) while the vehicle rolled on, then measured
+    rows[20:30] = 20.0
+    det[20:30] = False
+    out = clean_fronts(frames, rows, det, 30.0)
+    assert np.allclose(out[20:30], frames[20:30])
+    assert np.all(np.diff(out) >= 0)
+    # without per-frame measurement flags nothing changes
+    assert clean_fronts(frames, rows, np.zeros(0, dtype=bool), 30.0) is rows
