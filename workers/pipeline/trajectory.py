@@ -717,6 +717,7 @@ def smooth_track(raw: RawTrack, length: int, fps: float) -> Trajectory:
 LEAP_PX = 4.0  # a front this far (plus twice its motion) ahead of the last one has leapt
 HOLD_S = 0.3  # ... onto something static when it then advances at under half its speed
 STILL_PX = 1.5
+LAND_FRAMES = 3  # a leap may take this many frames
 
 
 def reject_leaps(
@@ -767,16 +768,20 @@ def reject_leaps(
         last = acc[-1]
         if v < 0.3 or y[k] - y[last] <= LEAP_PX + 2.0 * v * (f[k] - f[last]):
             continue
-        # it holds until it advances, over the last HOLD_S, at half that speed again
-        m = k
-        j = k
+        # it may land over a few frames (the strand grows onto the clutter) ...
+        k2 = k
+        while k2 + 1 < n and f[k2 + 1] - f[k] <= LAND_FRAMES and y[k2 + 1] - y[k2] > STILL_PX:
+            k2 += 1
+        # ... then holds until it advances, over the last HOLD_S, at half that speed again
+        m = k2
+        j = k2
         while m + 1 < n:
             while f[j] < f[m + 1] - hold:
                 j += 1
             if y[m + 1] - y[j] > STILL_PX + 0.5 * v * (f[m + 1] - f[j]):
                 break
             m += 1
-        if f[m] - f[k] >= hold and m + 1 < n:
+        if f[m] - f[k2] >= hold and m + 1 < n:
             for q in range(k, m + 1):
                 reject[q] = True
     _reject_stalls(f, y, reject, hold, cands)
