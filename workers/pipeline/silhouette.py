@@ -59,8 +59,9 @@ class VehicleBox:
         ]
 
 
-#: ground path samples per metre, and how far the path is extended before the scanline's
-#: first point (a vehicle whose roof is already on the scanline while its front is not)
+#: step of the ground front positions (metres), and how far the path is extended before the
+#: scanline's first point (a vehicle whose roof is already on the scanline while its front is
+#: not)
 _STEP_M = 0.25
 _EXTEND_M = 12.0
 
@@ -70,8 +71,8 @@ def _hull_exit(hull: F64, seg_a: F64, seg_d: F64, seg_s0: F64, seg_len: F64) -> 
     n = hull.shape[0]
     if n < 3:
         return float("nan")
-    e = np.roll(hull, -1, axis=0) - hull
     nx = np.roll(hull, -1, axis=0)
+    e = nx - hull
     area2 = float(np.sum(hull[:, 0] * nx[:, 1] - nx[:, 0] * hull[:, 1]))
     sign = 1.0 if area2 > 0 else -1.0
     # inward normals: left of each edge for a counter-clockwise (positive area) polygon
