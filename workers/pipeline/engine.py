@@ -392,13 +392,12 @@ class ScanlineEngine:
                 if not keep_track(raw, ln.length, self.fps, p):
                     continue
                 tj = smooth_track(raw, ln.length, self.fps)
-                idx = np.arange(ln.length, dtype=np.float64)
-                s = np.interp(tj.rows, idx, ln.arclen)
-                u = np.interp(tj.rows, idx, ln.pix[:, 0].astype(np.float64))
-                v = np.interp(tj.rows, idx, ln.pix[:, 1].astype(np.float64))
+                s, u, v = _on_lane(tj.rows, ln)
                 rear = np.full(tj.rows.shape, np.nan)
                 ok = np.isfinite(tj.rear_rows)
-                rear[ok] = np.interp(tj.rear_rows[ok], idx, ln.arclen)
+                rear[ok] = np.interp(
+                    tj.rear_rows[ok], np.arange(ln.length, dtype=np.float64), ln.arclen
+                )
                 out.append(
                     EngineTrack(
                         scanline_id=ln.sl.id,
@@ -767,15 +766,17 @@ def _cleaned(t: EngineTrack, ln: _Lane, fps: float) -> EngineTrack:
     rows = clean_fronts(t.frames, t.rows, t.det, fps)
     if rows is t.rows or np.array_equal(rows, t.rows):
         return t
+    s, u, v = _on_lane(rows, ln)
+    return replace(t, rows=rows, s_px=s, u=u, v=v, rear_s_px=np.minimum(t.rear_s_px, s))
+
+
+def _on_lane(rows: F64, ln: _Lane) -> tuple[F64, F64, F64]:
+    """Arclength ``s_px`` and pixel ``(u, v)`` of fractional STmap rows of a lane."""
     idx = np.arange(ln.length, dtype=np.float64)
-    rear = np.minimum(t.rear_s_px, np.interp(rows, idx, ln.arclen))
-    return replace(
-        t,
-        rows=rows,
-        s_px=np.interp(rows, idx, ln.arclen),
-        u=np.interp(rows, idx, ln.pix[:, 0].astype(np.float64)),
-        v=np.interp(rows, idx, ln.pix[:, 1].astype(np.float64)),
-        rear_s_px=rear,
+    return (
+        np.interp(rows, idx, ln.arclen),
+        np.interp(rows, idx, ln.pix[:, 0].astype(np.float64)),
+        np.interp(rows, idx, ln.pix[:, 1].astype(np.float64)),
     )
 
 
