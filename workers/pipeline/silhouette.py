@@ -25,6 +25,7 @@ import cv2
 import numpy as np
 import numpy.typing as npt
 
+from pipeline.calibration.intrinsics import undistort_normalized
 from pipeline.calibration.model import Calibration
 
 F64 = npt.NDArray[np.float64]
@@ -91,6 +92,24 @@ def _hull_exit(hull: F64, seg_a: F64, seg_d: F64, seg_s0: F64, seg_len: F64) -> 
     if not ok.any():
         return float("nan")
     return float(np.max((seg_s0 + hi * seg_len)[ok]))
+
+
+def _project_checked(camera: Calibration, X: F64) -> F64:
+    """Project points; NaN where the lens model is not invertible (folded back).
+
+    Far outside the field of view a radial polynomial folds over: ``cv2.projectPoints`` then
+    puts a point on the wrong side of the image, and a box corner there would make its hull
+    cover the whole scanline. Such points do not survive a round trip through
+    :func:`undistort_normalized`.
+    """
+    uv = camera.project(X)
+    Xc = camera.camera_points(X)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ideal = Xc[:, :2] / Xc[:, 2:3]
+    back = undistort_normalized(uv, camera.K, camera.dist)
+    bad = ~(np.linalg.norm(back - ideal, axis=1) <= 1e-4 * (1.0 + np.linalg.norm(ideal, axis=1)))
+    uv[bad] = np.nan
+    return uv
 
 
 class FrontModel:
@@ -171,7 +190,7 @@ class FrontModel:
                     for hgt, back in ((z0, back_base), (z1, back_top)):
                         corners.append(P + units_per_m * (-back * T + side * N + hgt * up))
             C = np.stack(corners, axis=1)  # (M, 8, 3)
-            uvc = camera.project(C.reshape(-1, 3)).reshape(len(P), 8, 2)
+            uvc = _project_checked(camera, C.reshape(-1, 3)).reshape(len(P), 8, 2)
             for i in range(len(P)):
                 q = uvc[i]
                 if not np.all(np.isfinite(q)):

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import cv2
 import numpy as np
+import pytest
 
 from pipeline.calibration.synthetic import make_camera
 from pipeline.georef import georeference_points, georeference_track
@@ -11,10 +12,10 @@ from pipeline.silhouette import FrontModel, VehicleBox
 from pipeline.trajectory import reject_leaps
 
 
-def _camera():  # type: ignore[no-untyped-def]
+def _camera(k1: float = 0.0):  # type: ignore[no-untyped-def]
     # 9 m pole south of a road running north, f 1100 px at 1280x720
     return make_camera(f=1100.0, size=(1280, 720), yaw=0.0, tilt=60.0, height=9.0,
-                       centre_xy=(0.0, -12.0))
+                       centre_xy=(0.0, -12.0), dist=[k1, 0.0, 0.0, 0.0, 0.0])
 
 
 def _polyline(cam, y0: float, y1: float) -> np.ndarray:  # type: ignore[no-untyped-def]
@@ -45,8 +46,11 @@ def _leading_edge(cam, poly: np.ndarray, front_y: float, heading: float,  # type
     return float(best)
 
 
-def test_receding_vehicle_front_is_found_under_its_roof_edge() -> None:
-    cam = _camera()
+@pytest.mark.parametrize("k1", [0.0, -0.12, -0.3])
+def test_receding_vehicle_front_is_found_under_its_roof_edge(k1: float) -> None:
+    # with barrel distortion, box corners far outside the view fold back into the image
+    # (the radial polynomial turns over) and must not count
+    cam = _camera(k1)
     poly = _polyline(cam, 0.0, 45.0)  # traffic drives away from the camera (north)
     box = VehicleBox()
     fm = FrontModel(cam, poly, box)
