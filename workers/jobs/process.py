@@ -261,7 +261,12 @@ def _georeference(
     from pipeline.silhouette import FrontModel
 
     units_per_m = 1.0 / georef.metres_per_unit(camera.crs)
-    models = {s.id: FrontModel(camera, s.points, units_per_m=units_per_m) for s in scanlines}
+    used = {t.scanline_id for t in tracks}
+    models = {
+        s.id: FrontModel(camera, s.points, units_per_m=units_per_m)
+        for s in scanlines
+        if s.id in used
+    }
     for t in tracks:
         try:
             fm = models.get(t.scanline_id)

@@ -103,6 +103,8 @@ def _project_checked(camera: Calibration, X: F64) -> F64:
     :func:`undistort_normalized`.
     """
     uv = camera.project(X)
+    if not np.any(camera.dist):
+        return uv  # a pinhole does not fold
     Xc = camera.camera_points(X)
     with np.errstate(divide="ignore", invalid="ignore"):
         ideal = Xc[:, :2] / Xc[:, 2:3]

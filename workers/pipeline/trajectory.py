@@ -743,7 +743,9 @@ def reject_leaps(
     Returns
     -------
     fronts, det : ndarray
-        Copies with the leapt samples interpolated and unmarked.
+        The leapt samples unmarked; they and the coasted samples between measurements lie on
+        the line between the accepted measurements around them (:func:`bridge_gaps`).
+        Unchanged inputs when nothing leapt.
     """
     idx = np.flatnonzero(det)
     if idx.size < 6:
@@ -788,18 +790,10 @@ def reject_leaps(
     rej = np.asarray(reject, dtype=bool)
     if not rej.any():
         return fronts, det
-    out = fronts.copy()
     d = det.copy()
-    bad = idx[rej]
-    good = idx[~rej]
-    out[bad] = np.interp(frames[bad], frames[good], fronts[good])
-    d[bad] = False
-    # coasted samples between rejected ones follow the same line
-    lo, hi = int(bad.min()), int(bad.max())
-    span = np.arange(lo, hi + 1)
-    span = span[~d[span]]
-    out[span] = np.interp(frames[span], frames[good], fronts[good])
-    return out, d
+    d[idx[rej]] = False
+    # every rejection lies between two accepted measurements: the line between them
+    return bridge_gaps(frames, fronts, d), d
 
 
 def _accepted_before(reject: list[bool], k: int, count: int = 10) -> list[int]:
@@ -853,8 +847,8 @@ def clean_fronts(frames: I64, rows: F64, det: npt.NDArray[np.bool_], fps: float)
     """
     if det.size != rows.size:
         return rows
-    y, d = reject_leaps(frames, rows, det, fps)
-    return np.maximum.accumulate(bridge_gaps(frames, y, d))
+    _, d = reject_leaps(frames, rows, det, fps)
+    return np.maximum.accumulate(bridge_gaps(frames, rows, d))
 
 
 def bridge_gaps(frames: I64, fronts: F64, det: npt.NDArray[np.bool_]) -> F64:
