@@ -43,6 +43,7 @@ def main() -> int:
     ap.add_argument("--bitrate", default="20M")
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--json", type=Path, help="write the results here")
+    ap.add_argument("--params", type=Path, help="EngineParams overrides passed to simt process")
     args = ap.parse_args()
 
     ff = need_ffmpeg()
@@ -83,6 +84,7 @@ def main() -> int:
         "--out",
         str(out_dir),
         "--quiet",
+        *(["--params", str(args.params)] if args.params else []),
     ]
     # warm the page cache once
     timed(ff_cmd)

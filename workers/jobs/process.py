@@ -163,7 +163,9 @@ def process_video(
         expected = max(reader.expected_frames, 1)
         report(0.0, "decode")
         step = max(1, round(fps))  # progress about once per second of video
-        samples_iter = reader.iter_samples(engine.pixel_uv, prefetch=max(0, decode_ahead))
+        samples_iter = reader.iter_samples(
+            engine.pixel_uv, prefetch=max(0, decode_ahead), chroma=engine.channels == 2
+        )
         for n, samples in enumerate(samples_iter, start=1):
             analysed = engine.push(samples)
             if analysed or n % step == 0:

@@ -1,7 +1,8 @@
 """Fast video reading for the scanline engine (PyAV).
 
-Only the luma (Y) plane is touched: for every decoded frame the scanline pixels are gathered
-from a numpy view of the decoder's Y buffer, so no frame is ever converted to BGR. Decoding runs
+Only the planes the engine needs are touched: for every decoded frame the scanline pixels are
+gathered from numpy views of the decoder's Y buffer (and, for the chroma cue, of its U and V
+buffers at their own subsampled resolution), so no frame is ever converted to BGR. Decoding runs
 with ``thread_type="AUTO"`` (frame + slice threads), which on H.264 reaches the speed of
 ``ffmpeg -f null``.
 """
@@ -40,6 +41,9 @@ _LUMA8_FORMATS = {
     "nv16",
     "gray",
 }
+
+#: semi-planar formats: plane 1 interleaves U and V (byte offsets of U, V in a pair)
+_CHROMA_SEMI = {"nv12": (0, 1), "nv21": (1, 0), "nv16": (0, 1)}
 
 #: a stream that ends before this fraction of its announced frames is reported truncated
 TRUNCATION_FRACTION = 0.9
@@ -151,7 +155,7 @@ class VideoReader:
             )
 
     def iter_samples(
-        self, uv: npt.NDArray[np.integer[Any]], prefetch: int = 0
+        self, uv: npt.NDArray[np.integer[Any]], prefetch: int = 0, chroma: bool = False
     ) -> Iterator[npt.NDArray[np.uint8]]:
         """Decode every frame once and yield the luma values at the given pixels.
 
@@ -163,11 +167,16 @@ class VideoReader:
             When positive, decoding runs in a background thread up to this many frames
             ahead of the consumer, so the decoder keeps going while the consumer analyses
             a time window (only the samples are queued: ``prefetch * P`` bytes).
+        chroma : bool
+            Also yield each pixel's colourfulness ``|U - 128| + |V - 128|`` (capped at 255),
+            read from the chroma planes at their subsampled resolution: a blue or red car can
+            have the luma of the pavement, never its chroma. Grey video gives zeros.
 
         Yields
         ------
-        ndarray of uint8, shape (P,)
-            Luma of the pixels in frame order. The array is freshly allocated per frame.
+        ndarray of uint8, shape (P,) or (2P,) with ``chroma``
+            Luma of the pixels in frame order, followed by their chroma when asked. The array
+            is freshly allocated per frame.
 
         Raises
         ------
@@ -177,7 +186,9 @@ class VideoReader:
         if prefetch > 0:
             from jobs.background import background_iter
 
-            yield from background_iter(self.iter_samples(uv), prefetch, "simt-decode")
+            yield from background_iter(
+                self.iter_samples(uv, chroma=chroma), prefetch, "simt-decode"
+            )
             return
         uv = np.asarray(uv, dtype=np.int64)
         if uv.ndim != 2 or uv.shape[1] != 2:
@@ -193,10 +204,13 @@ class VideoReader:
         v = uv[:, 1]
         flat: npt.NDArray[np.int64] | None = None
         line = -1
+        sampler: _ChromaSampler | None = None
+        n = int(u.shape[0])
         for frame in self._frames():
             fmt = frame.format.name
             if fmt not in _LUMA8_FORMATS:
-                frame = frame.reformat(format="gray")
+                frame = frame.reformat(format="yuv420p" if chroma else "gray")
+                fmt = frame.format.name
             plane = frame.planes[0]
             if plane.line_size != line:
                 line = int(plane.line_size)
@@ -204,7 +218,16 @@ class VideoReader:
             buf = np.frombuffer(plane, dtype=np.uint8)
             assert flat is not None
             self.frames_read += 1
-            yield buf[flat]
+            if not chroma:
+                yield buf[flat]
+                continue
+            out = np.zeros(2 * n, dtype=np.uint8)
+            out[:n] = buf[flat]
+            if fmt != "gray":
+                if sampler is None or not sampler.fits(frame):
+                    sampler = _ChromaSampler(frame, u, v)
+                sampler.sample(frame, out[n:])
+            yield out
         self._check_end()
 
     def iter_luma(self) -> Iterator[npt.NDArray[np.uint8]]:
@@ -223,6 +246,47 @@ class VideoReader:
             self.frames_read += 1
             yield arr[:, : frame.width]
         self._check_end()
+
+
+class _ChromaSampler:
+    """Gather ``|U - 128| + |V - 128|`` at full-frame pixels from a frame's chroma planes."""
+
+    def __init__(
+        self, frame: Any, u: npt.NDArray[np.integer[Any]], v: npt.NDArray[np.integer[Any]]
+    ) -> None:
+        self.fmt = str(frame.format.name)
+        planes = frame.planes
+        w, h = int(frame.width), int(frame.height)
+        self.lines = tuple(int(p.line_size) for p in planes[1:])
+        p1 = planes[1]
+        # the chroma planes' own resolution gives the subsampling (4:2:0, 4:2:2, 4:4:4, ...)
+        cu = (u * int(p1.width)) // w
+        cv = (v * int(p1.height)) // h
+        if self.fmt in _CHROMA_SEMI:
+            iu, iv = _CHROMA_SEMI[self.fmt]
+            base = cv * self.lines[0] + 2 * cu
+            self.idx = (base + iu, base + iv)
+            self.semi = True
+        else:
+            self.idx = (cv * self.lines[0] + cu, cv * self.lines[1] + cu)
+            self.semi = False
+
+    def fits(self, frame: Any) -> bool:
+        return str(frame.format.name) == self.fmt and self.lines == tuple(
+            int(p.line_size) for p in frame.planes[1:]
+        )
+
+    def sample(self, frame: Any, out: npt.NDArray[np.uint8]) -> None:
+        planes = frame.planes
+        if self.semi:
+            b = np.frombuffer(planes[1], dtype=np.uint8)
+            cu, cv = b[self.idx[0]], b[self.idx[1]]
+        else:
+            cu = np.frombuffer(planes[1], dtype=np.uint8)[self.idx[0]]
+            cv = np.frombuffer(planes[2], dtype=np.uint8)[self.idx[1]]
+        s = np.abs(cu.astype(np.int16) - 128) + np.abs(cv.astype(np.int16) - 128)
+        np.minimum(s, 255, out=s)
+        out[:] = s
 
 
 def probe(path: Path | str) -> dict[str, Any]:

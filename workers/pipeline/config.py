@@ -101,6 +101,17 @@ class EngineParams(BaseModel):
     bg_segment_jump: int = Field(12, ge=1, le=255, description="grey jump that cuts a stretch")
     illumination_correction: bool = True
 
+    # --- chroma cue (ours) ----------------------------------------------------------------
+    chroma: bool = Field(
+        True,
+        description="also sample the chroma planes: a blue, red or green car can have the "
+        "luma of the pavement, never its chroma (|U-128|+|V-128| gets its own row "
+        "background and time differencing, OR-ed into the colour and motion features)",
+    )
+    chroma_min_halfwidth: int = Field(6, ge=1, le=128)
+    chroma_max_halfwidth: int = Field(30, ge=1, le=255)
+    chroma_diff_threshold: int = Field(10, ge=1, le=255)
+
     # --- equation (2): time differencing ------------------------------------------------
     diff_dt: int = Field(2, ge=1, le=30)
     diff_threshold: int = Field(10, ge=1, le=255)

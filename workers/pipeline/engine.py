@@ -115,6 +115,8 @@ class _Lane:
     tracker: Tracker
     picture: PictureAccumulator
     prev_peak: I64 | None = None
+    #: row histograms of the chroma STmap (when the chroma cue is on)
+    cstats: RowStats | None = None
     crossings: int = 0
     motion_fwd: float = 0.0
     motion_abs: float = 0.0
@@ -195,6 +197,7 @@ class ScanlineEngine:
                     stats=RowStats(length),
                     tracker=Tracker(length, fps, p),
                     picture=PictureAccumulator(length, p.stmap_max_cols),
+                    cstats=RowStats(length) if p.chroma else None,
                 )
             )
             uv.append(pix)
@@ -204,6 +207,9 @@ class ScanlineEngine:
             for ln in lanes:
                 ln.tracker.ground_m = _ground_arclength(camera, ln.pix)
         self.pixel_uv: I64 = np.concatenate(uv, axis=0)
+        #: sample channels per pixel: luma, and the chroma cue ``|U-128|+|V-128|`` when on
+        self.channels = 2 if p.chroma else 1
+        self._n_pix = int(self.pixel_uv.shape[0])
         self.core = max(1, round(p.window_s * fps))
         if expected_frames and p.window_splits > 1:
             # a clip shorter than a few windows is cut into `window_splits` windows, so the
@@ -212,7 +218,7 @@ class ScanlineEngine:
             self.core = max(1, min(self.core, short))
         self.crossing_frames = round(p.crossing_max_s * fps)
         self.margin = max(16, self.crossing_frames + 8)
-        self._buf = WindowBuffer(int(self.pixel_uv.shape[0]), self.core, self.margin)
+        self._buf = WindowBuffer(self.channels * self._n_pix, self.core, self.margin)
         self.windows = 0
         #: worker threads for the last window (decoding is over by then)
         self.threads = max(1, min(4, os.cpu_count() or 1))
@@ -233,9 +239,26 @@ class ScanlineEngine:
         return [ln.sl for ln in self._lanes]
 
     def push(self, samples: U8) -> bool:
-        """Add one frame's samples, shape (P,) uint8. Returns True when a window was analysed."""
+        """Add one frame's samples. Returns True when a window was analysed.
+
+        Parameters
+        ----------
+        samples : ndarray of uint8, shape (P,) or (2P,)
+            Luma at :attr:`pixel_uv`, followed by the chroma cue when :attr:`channels` is 2
+            (see :meth:`jobs.video_io.VideoReader.iter_samples`). Luma alone is accepted
+            then too: the chroma cue is zero (a grey video).
+        """
         if self._finished:
             raise RuntimeError("engine already finished")
+        n = int(samples.shape[0])
+        if n != self.channels * self._n_pix:
+            if n != self._n_pix:
+                raise ValueError(
+                    f"expected {self.channels * self._n_pix} samples per frame, got {n}"
+                )
+            full = np.zeros(self.channels * self._n_pix, dtype=np.uint8)
+            full[:n] = samples
+            samples = full
         win = self._buf.push(samples)
         if win is None:
             return False
@@ -243,7 +266,7 @@ class ScanlineEngine:
         return True
 
     def push_frame(self, luma: U8) -> bool:
-        """Add one luma frame, shape (h, w) uint8 (sampled at :attr:`pixel_uv`)."""
+        """Add one luma frame, shape (h, w) uint8 (sampled at :attr:`pixel_uv`; no chroma)."""
         return self.push(luma[self.pixel_uv[:, 1], self.pixel_uv[:, 0]])
 
     # ------------------------------------------------------------------------------------
@@ -283,6 +306,7 @@ class ScanlineEngine:
         g0 = win.stmap(ln.offset, ln.length)
         ln.picture.add(g0[:, core], win.core_start)
         g = g0
+        c: U8 | None = win.stmap(self._n_pix + ln.offset, ln.length) if ln.cstats else None
         if p.illumination_correction:
             level = ln.prev_peak
             if level is None:
@@ -294,6 +318,8 @@ class ScanlineEngine:
             occ = occluded_rows(g, core, p.diff_dt, p.diff_threshold, widest)
             if occ.any():
                 g = fill_rows(g, occ)
+                if c is not None:
+                    c = fill_rows(c, occ)
         # Algorithm 1: static noise
         edges, edges_d = canny_both(g, p.canny_low, p.canny_high)
         noise = static_noise_rows(
@@ -302,8 +328,11 @@ class ScanlineEngine:
         if noise.any():
             g = replace_rows(g, noise, p.noise_knn, p.noise_max_gap_rows)
             edges[noise] = 0
+            if c is not None:
+                c = replace_rows(c, noise, p.noise_knn, p.noise_max_gap_rows)
         # Algorithm 3: row histograms over a long horizon
         gc = g[:, core]
+        cc = c[:, core] if c is not None else None
         wts = (
             segment_weights(gc, p.bg_segment_jump, max(1, round(p.bg_segment_cap_s * fps)))
             if p.bg_segment_cap_s > 0
@@ -321,6 +350,15 @@ class ScanlineEngine:
         # Algorithm 2: shadows (dark, textureless pixels)
         colour = ~background_mask(g, t1, t2)
         motion = time_difference(g, p.diff_dt, p.diff_threshold)
+        if cc is not None and c is not None and ln.cstats is not None:
+            # the chroma cue: its own row background (the pavement is nearly neutral) and
+            # time differencing; a car with the pavement's luma still stands out here
+            ln.cstats.hist = ln.cstats.hist * decay_bg + row_histograms(cc, 2, wts)
+            _, c1, c2 = histogram_valleys(
+                ln.cstats.hist, p.bg_valley_frac, p.chroma_min_halfwidth, p.chroma_max_halfwidth
+            )
+            colour |= ~background_mask(c, c1, c2)
+            motion |= time_difference(c, p.diff_dt, p.chroma_diff_threshold)
         mask = fuse(colour, motion, edges, p.close_rows)
         if p.shadow_enabled:
             mean_max = np.minimum(p.shadow_mean, p.shadow_mean_ratio * peak.astype(np.float64))
@@ -353,6 +391,8 @@ class ScanlineEngine:
                 "edges": edges,
                 "mask": mask,
             }
+            if c is not None:
+                self.debug[ln.sl.id]["chroma"] = c
         col, st, en = column_runs(mask[:, core], min_len=2)
         fine_mask = fine_strands(colour[:, core], motion[:, core], mask[:, core])
         fine = column_runs(fine_mask, min_len=p.min_vehicle_px)

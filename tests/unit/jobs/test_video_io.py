@@ -99,3 +99,54 @@ def test_truncated_video_is_an_error(ramp_video: Path, tmp_path: Path) -> None:
 def test_pixels_outside_frame_rejected(ramp_video: Path) -> None:
     with VideoReader(ramp_video) as r, pytest.raises(VideoError, match="outside"):
         next(iter(r.iter_samples(np.array([[96, 0]]))))
+
+
+def write_rgb_video(path: Path, frames: np.ndarray, pix_fmt: str = "yuv420p") -> None:
+    """Encode RGB frames, shape (n, h, w, 3) uint8 (libx264, near lossless)."""
+    n, h, w, _ = frames.shape
+    with av.open(str(path), mode="w") as out:
+        st: Any = out.add_stream("libx264", rate=30)
+        st.width, st.height, st.pix_fmt = w, h, pix_fmt
+        st.options = {"crf": "4", "preset": "ultrafast"}
+        st.time_base = Fraction(1, 30)
+        for i in range(n):
+            vf = av.VideoFrame.from_ndarray(frames[i], format="rgb24")
+            vf.pts = i
+            for pkt in st.encode(vf):
+                out.mux(pkt)
+        for pkt in st.encode():
+            out.mux(pkt)
+
+
+@pytest.mark.parametrize("pix_fmt", ["yuv420p", "yuv444p"])
+def test_chroma_cue_sees_a_car_with_the_pavements_luma(tmp_path: Path, pix_fmt: str) -> None:
+    """A blue patch whose luma equals the grey pavement: luma cannot tell them apart, chroma can."""
+    n, h, w = 6, 64, 96
+    grey = (100, 100, 100)
+    blue = (40, 100, 238)  # BT.601 luma 0.299 R + 0.587 G + 0.114 B = 98.8, like the grey
+    fr = np.empty((n, h, w, 3), np.uint8)
+    fr[:] = grey
+    fr[:, 16:32, 40:64] = blue
+    p = tmp_path / f"blue_{pix_fmt}.mp4"
+    write_rgb_video(p, fr, pix_fmt)
+    uv = np.array([[50, 24], [10, 10], [39, 24], [64, 24], [52, 13], [52, 34]])
+    with VideoReader(p) as r:
+        got = np.stack(list(r.iter_samples(uv, chroma=True)))
+    assert got.shape == (n, 2 * uv.shape[0])
+    luma, chroma = got[:, : uv.shape[0]].astype(int), got[:, uv.shape[0] :].astype(int)
+    assert np.abs(luma[:, 0] - luma[:, 1]).max() <= 4  # the same luma ...
+    assert chroma[:, 0].min() >= 60  # ... very different chroma
+    # pavement and pixels just outside the patch (the subsampled planes are indexed right;
+    # the RGB to 4:2:0 conversion itself blurs chroma by a pixel vertically)
+    assert chroma[:, 1:].max() <= 6
+    # luma-only samples are unchanged by the option
+    with VideoReader(p) as r:
+        plain = np.stack(list(r.iter_samples(uv)))
+    assert np.array_equal(plain, got[:, : uv.shape[0]])
+
+
+def test_chroma_of_a_grey_video_is_zero(ramp_video: Path) -> None:
+    with VideoReader(ramp_video) as r:
+        got = np.stack(list(r.iter_samples(np.array([[5, 5], [70, 15]]), chroma=True)))
+    assert got.shape == (40, 4)
+    assert got[:, 2:].max() <= 3

@@ -260,3 +260,45 @@ def test_isotonic_fit_is_monotone_least_squares() -> None:
     fit = isotonic_increasing(y, w)
     assert np.all(np.diff(fit) >= 0)
     np.testing.assert_allclose(fit, [1.0, 2.25, 2.25, 2.25, 4.25, 4.25])
+
+
+def test_a_car_with_the_pavements_luma_is_found_by_its_chroma() -> None:
+    """Blue or red cars can match the asphalt's luma; the chroma cue still sees them."""
+    rng = np.random.default_rng(3)
+    length, n_frames = 300, 900
+    luma = np.clip(100 + rng.normal(0, 3, (length, n_frames)), 0, 255)
+    chroma = np.clip(4 + rng.normal(0, 1, (length, n_frames)), 0, 255)
+    starts = (40, 260, 480, 700)
+    for t0 in starts:
+        for t in range(t0, n_frames):
+            front = 3.0 * (t - t0)
+            a, b = int(max(0, front - 30)), int(min(length, front + 1))
+            if b > a:
+                chroma[a:b, t] = 70 + rng.normal(0, 2, b - a)  # luma stays the pavement's
+    lu, ch = luma.astype(np.uint8), chroma.astype(np.uint8)
+
+    def run(params: EngineParams) -> list[EngineTrack]:
+        eng = ScanlineEngine([make_scanline("a", [[0, 0], [length - 1, 0]])], FPS, None, params)
+        assert eng.channels == (2 if params.chroma else 1)
+        for t in range(n_frames):
+            eng.push(np.ascontiguousarray(np.concatenate([lu[:, t], ch[:, t]])[: eng.channels * length]))
+        return eng.finish()
+
+    assert run(EngineParams(chroma=False)) == []
+    tracks = run(EngineParams())
+    assert len(tracks) == len(starts)
+    for tr, t0 in zip(sorted(tracks, key=lambda x: int(x.frames[0])), starts, strict=True):
+        # entry at frame t0, within a few frames; the front follows 3 px / frame
+        entry = float(np.interp(0.5, tr.s_px, tr.frames))
+        assert abs(entry - t0) <= 3
+        mid = (tr.frames > t0 + 20) & (tr.frames < t0 + 80)
+        assert np.median(np.abs(tr.s_px[mid] - 3.0 * (tr.frames[mid] - t0))) <= 3
+
+
+def test_luma_only_samples_are_accepted_by_a_chroma_engine() -> None:
+    eng = ScanlineEngine([make_scanline("a", [[0, 0], [99, 0]])], FPS)
+    assert eng.channels == 2
+    eng.push(np.zeros(100, np.uint8))  # a grey source: chroma cue zero
+    eng.push(np.zeros(200, np.uint8))
+    with pytest.raises(ValueError, match="samples per frame"):
+        eng.push(np.zeros(150, np.uint8))
