@@ -232,4 +232,6 @@ class EngineParams(BaseModel):
             raise ValueError("canny_low must be smaller than canny_high")
         if self.bg_min_halfwidth > self.bg_max_halfwidth:
             raise ValueError("bg_min_halfwidth must not exceed bg_max_halfwidth")
+        if self.chroma_min_halfwidth > self.chroma_max_halfwidth:
+            raise ValueError("chroma_min_halfwidth must not exceed chroma_max_halfwidth")
         return self

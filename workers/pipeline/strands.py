@@ -37,8 +37,18 @@ def background_mask(g: U8, t1: I64, t2: I64) -> B:
     -------
     ndarray of bool, shape (L, T)
     """
-    gi = g.astype(np.int16)
-    return np.asarray((gi >= t1[:, None]) & (gi <= t2[:, None]))
+    # compared as uint8 (no widened copy of the STmap): levels outside 0..255 are clipped,
+    # which gives the same answer for uint8 pixels
+    lo = np.clip(t1, 0, 256)
+    hi = np.clip(t2, -1, 255)
+    out = np.zeros(g.shape, dtype=bool)
+    ok = (lo <= 255) & (hi >= 0) & (lo <= hi)
+    if ok.all():
+        return np.asarray((g >= lo.astype(np.uint8)[:, None]) & (g <= hi.astype(np.uint8)[:, None]))
+    rows = np.flatnonzero(ok)
+    sub = g[rows]
+    out[rows] = (sub >= lo[rows].astype(np.uint8)[:, None]) & (sub <= hi[rows].astype(np.uint8)[:, None])
+    return out
 
 
 def time_difference(g: U8, dt: int = 2, thrld: int = 10) -> B:
@@ -58,11 +68,11 @@ def time_difference(g: U8, dt: int = 2, thrld: int = 10) -> B:
     n = g.shape[1]
     if n <= 2 * dt:
         return out
-    gi = g.astype(np.int16)
-    c = gi[:, dt : n - dt]
-    a = np.abs(c - gi[:, : n - 2 * dt]) >= thrld
-    b = np.abs(c - gi[:, 2 * dt :]) >= thrld
-    out[:, dt : n - dt] = a & b
+    # cv2.absdiff on uint8 is the exact |difference| (no widened copies of the STmap)
+    c = g[:, dt : n - dt]
+    a: Any = cv2.absdiff(c, g[:, : n - 2 * dt])
+    b: Any = cv2.absdiff(c, g[:, 2 * dt :])
+    out[:, dt : n - dt] = (np.asarray(a) >= thrld) & (np.asarray(b) >= thrld)
     return out
 
 

@@ -239,6 +239,8 @@ def test_engine_rejects_bad_setup() -> None:
         ScanlineEngine([sl], 0.0)
     with pytest.raises(ScanlineError):
         ScanlineEngine([sl], FPS, frame_size=(40, 10))
+    with pytest.raises(ValueError, match="chroma_min_halfwidth"):
+        EngineParams(chroma_min_halfwidth=40, chroma_max_halfwidth=20)
 
 
 def test_direction_score_flags_a_scanline_drawn_against_traffic() -> None:

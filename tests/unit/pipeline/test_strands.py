@@ -73,3 +73,24 @@ def test_column_runs() -> None:
     assert st.tolist() == [2, 7, 0] and en.tolist() == [4, 9, 0]
     col, st, en = column_runs(m, min_len=2)
     assert col.tolist() == [0, 0]
+
+
+def test_masks_match_the_definitions_on_random_stmaps() -> None:
+    """The uint8 fast paths equal the plain int16 formulas, bands off the 0..255 range included."""
+    rng = np.random.default_rng(0)
+    g = rng.integers(0, 256, (120, 400)).astype(np.uint8)
+    gi = g.astype(np.int16)
+    for _ in range(20):
+        t1 = rng.integers(-20, 270, 120)
+        t2 = t1 + rng.integers(-30, 80, 120)
+        ref = (gi >= t1[:, None]) & (gi <= t2[:, None])
+        assert np.array_equal(background_mask(g, t1, t2), ref)
+    for dt in (1, 2, 3):
+        for thr in (1, 10, 40):
+            n = g.shape[1]
+            c = gi[:, dt : n - dt]
+            ref = np.zeros(g.shape, dtype=bool)
+            ref[:, dt : n - dt] = (np.abs(c - gi[:, : n - 2 * dt]) >= thr) & (
+                np.abs(c - gi[:, 2 * dt :]) >= thr
+            )
+            assert np.array_equal(time_difference(g, dt, thr), ref)
