@@ -3,7 +3,8 @@
 Usage::
 
     eng = ScanlineEngine(scanlines, fps=30.0, frame_size=(w, h))
-    for samples in reader.iter_samples(eng.pixel_uv):   # (P,) uint8 luma per frame
+    # (2P,) uint8 per frame: luma, then the chroma cue (eng.channels == 2 by default)
+    for samples in reader.iter_samples(eng.pixel_uv, chroma=eng.channels == 2):
         eng.push(samples)
     tracks = eng.finish()
 
