@@ -51,6 +51,9 @@ if [ "$(cat "$stamp" 2>/dev/null)" != "$want" ]; then
   .venv/bin/python -m pip install -q -e '.[dev]'
   echo "$want" > "$stamp"
 fi
+# byte-compile our own modules: with PYTHONDONTWRITEBYTECODE set (as on the CI machines) Python
+# would otherwise compile them on every start of `simt` (~50 ms of each `simt process`)
+.venv/bin/python -m compileall -q workers backend > /dev/null || true
 
 # ---- frontend: npm ci + vite build ------------------------------------------------------------
 command -v node >/dev/null || { echo "Node.js >= 20.19 is needed for the frontend build" >&2; exit 1; }

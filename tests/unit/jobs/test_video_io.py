@@ -150,3 +150,19 @@ def test_chroma_of_a_grey_video_is_zero(ramp_video: Path) -> None:
         got = np.stack(list(r.iter_samples(np.array([[5, 5], [70, 15]]), chroma=True)))
     assert got.shape == (40, 4)
     assert got[:, 2:].max() <= 3
+
+
+@pytest.mark.parametrize("fmt", ["yuv420p", "nv12", "nv21", "yuv422p", "yuv444p"])
+def test_chroma_sampler_reads_planar_and_interleaved_chroma(fmt: str) -> None:
+    from jobs.video_io import _ChromaSampler
+
+    rgb = np.full((48, 64, 3), 100, np.uint8)
+    rgb[8:24, 16:40] = (40, 100, 238)
+    frame = av.VideoFrame.from_ndarray(rgb, format="rgb24").reformat(format=fmt)
+    uv = np.array([[20, 12], [38, 22], [5, 5], [50, 40], [14, 12], [42, 12]])
+    out = np.zeros(len(uv), np.uint8)
+    sampler = _ChromaSampler(frame, uv[:, 0], uv[:, 1])
+    assert sampler.fits(frame)
+    sampler.sample(frame, out)
+    assert out[:2].min() >= 60  # inside the blue patch
+    assert out[2:].max() <= 6  # grey, and two pixels left and right of the patch
