@@ -307,7 +307,8 @@ class ScanlineEngine:
         g0 = win.stmap(ln.offset, ln.length)
         ln.picture.add(g0[:, core], win.core_start)
         g = g0
-        c: U8 | None = win.stmap(self._n_pix + ln.offset, ln.length) if ln.cstats else None
+        cstats = ln.cstats
+        c = win.stmap(self._n_pix + ln.offset, ln.length) if cstats is not None else None
         if p.illumination_correction:
             level = ln.prev_peak
             if level is None:
@@ -333,7 +334,6 @@ class ScanlineEngine:
                 c = replace_rows(c, noise, p.noise_knn, p.noise_max_gap_rows)
         # Algorithm 3: row histograms over a long horizon
         gc = g[:, core]
-        cc = c[:, core] if c is not None else None
         wts = (
             segment_weights(gc, p.bg_segment_jump, max(1, round(p.bg_segment_cap_s * fps)))
             if p.bg_segment_cap_s > 0
@@ -351,12 +351,12 @@ class ScanlineEngine:
         # Algorithm 2: shadows (dark, textureless pixels)
         colour = ~background_mask(g, t1, t2)
         motion = time_difference(g, p.diff_dt, p.diff_threshold)
-        if cc is not None and c is not None and ln.cstats is not None:
+        if cstats is not None and c is not None:
             # the chroma cue: its own row background (the pavement is nearly neutral) and
             # time differencing; a car with the pavement's luma still stands out here
-            ln.cstats.hist = ln.cstats.hist * decay_bg + row_histograms(cc, 2, wts)
+            cstats.hist = cstats.hist * decay_bg + row_histograms(c[:, core], 2, wts)
             _, c1, c2 = histogram_valleys(
-                ln.cstats.hist, p.bg_valley_frac, p.chroma_min_halfwidth, p.chroma_max_halfwidth
+                cstats.hist, p.bg_valley_frac, p.chroma_min_halfwidth, p.chroma_max_halfwidth
             )
             colour |= ~background_mask(c, c1, c2)
             motion |= time_difference(c, p.diff_dt, p.chroma_diff_threshold)

@@ -37,18 +37,12 @@ def background_mask(g: U8, t1: I64, t2: I64) -> B:
     -------
     ndarray of bool, shape (L, T)
     """
-    # compared as uint8 (no widened copy of the STmap): levels outside 0..255 are clipped,
-    # which gives the same answer for uint8 pixels
-    lo = np.clip(t1, 0, 256)
-    hi = np.clip(t2, -1, 255)
-    out = np.zeros(g.shape, dtype=bool)
-    ok = (lo <= 255) & (hi >= 0) & (lo <= hi)
-    if ok.all():
-        return np.asarray((g >= lo.astype(np.uint8)[:, None]) & (g <= hi.astype(np.uint8)[:, None]))
-    rows = np.flatnonzero(ok)
-    sub = g[rows]
-    out[rows] = (sub >= lo[rows].astype(np.uint8)[:, None]) & (sub <= hi[rows].astype(np.uint8)[:, None])
-    return out
+    # compared as uint8 (no widened copy of the STmap): a band off 0..255 is clipped, an
+    # empty one becomes 1..0, which no pixel is in
+    empty = (t1 > 255) | (t2 < 0) | (t1 > t2)
+    lo = np.where(empty, 1, np.clip(t1, 0, 255)).astype(np.uint8)
+    hi = np.where(empty, 0, np.clip(t2, 0, 255)).astype(np.uint8)
+    return np.asarray((g >= lo[:, None]) & (g <= hi[:, None]))
 
 
 def time_difference(g: U8, dt: int = 2, thrld: int = 10) -> B:
