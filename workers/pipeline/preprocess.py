@@ -99,14 +99,15 @@ def segment_weights(g: U8, jump: int, cap: int) -> F32:
     length, n = g.shape
     if n == 0:
         return np.ones(g.shape, np.float32)
-    cut = np.zeros(g.shape, dtype=np.int32)
-    cut[:, 1:] = np.abs(np.diff(g.astype(np.int16), axis=1)) > jump
-    seg = np.cumsum(cut, axis=1, dtype=np.int32)  # stretch number within the row
-    nseg = int(seg.max()) + 1
-    key = (np.arange(length, dtype=np.int64)[:, None] * nseg + seg).ravel()
-    seg_len = np.bincount(key, minlength=length * nseg).astype(np.float32)
-    w = np.minimum(1.0, cap / np.maximum(seg_len[key], 1.0)).astype(np.float32)
-    return w.reshape(g.shape)
+    g = np.ascontiguousarray(g)
+    seg = np.zeros(g.shape, dtype=np.int64)
+    np.greater(cv2.absdiff(g[:, 1:], g[:, :-1]), jump, out=seg[:, 1:], casting="unsafe")
+    np.cumsum(seg, axis=1, out=seg)  # stretch number within the row
+    nseg = int(seg[:, -1].max()) + 1
+    seg += (np.arange(length, dtype=np.int64) * nseg)[:, None]  # one key per (row, stretch)
+    seg_len = np.bincount(seg.ravel(), minlength=length * nseg).astype(np.float32)
+    w_seg = np.minimum(1.0, cap / np.maximum(seg_len, 1.0)).astype(np.float32)
+    return w_seg[seg]
 
 
 def smooth_levels(hist: F64, sigma: float) -> F64:
@@ -176,8 +177,9 @@ def histogram_valleys(
     right_rise[:, :-1] = h[:, 1:] > h[:, :-1]
     cond_l = (low | (half & left_rise)) & (idx < peak[:, None])
     cond_r = (low | (half & right_rise)) & (idx > peak[:, None])
-    t1 = np.where(cond_l, idx, -1).max(axis=1)
-    t2 = np.where(cond_r, idx, 256).min(axis=1)
+    # last level left of the peak / first level right of it where the condition holds
+    t1 = np.where(cond_l.any(axis=1), 255 - np.argmax(cond_l[:, ::-1], axis=1), -1)
+    t2 = np.where(cond_r.any(axis=1), np.argmax(cond_r, axis=1), 256)
     t1 = np.clip(t1, peak - max_halfwidth, peak - min_halfwidth)
     t2 = np.clip(t2, peak + min_halfwidth, peak + max_halfwidth)
     empty = pv <= 0

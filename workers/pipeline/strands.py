@@ -264,16 +264,18 @@ def column_runs(mask: U8 | B, min_len: int = 1) -> tuple[I64, I64, I64]:
     col, start, end : ndarray of int64, shape (R,)
         Column index, first and last row (inclusive) of each run, sorted by column then row.
     """
-    m = np.ascontiguousarray(np.asarray(mask).astype(bool).T).astype(np.int8)  # (T, L)
-    pad = np.zeros((m.shape[0], m.shape[1] + 2), dtype=np.int8)
+    m = np.asarray(mask).astype(bool).T  # (T, L) view
+    t, n = m.shape
+    pad = np.zeros((t, n + 2), dtype=bool)
     pad[:, 1:-1] = m
-    d = np.diff(pad, axis=1)
-    cc, rr = np.nonzero(d)
-    sign = d[cc, rr]
-    # per column the transitions alternate +1 (start) / -1 (end)
-    col = cc[sign > 0].astype(np.int64)
-    start = rr[sign > 0].astype(np.int64)
-    end = rr[sign < 0].astype(np.int64) - 1
+    on = pad[:, 1:]  # pixel r (r = 0..L; L is the padding)
+    before = pad[:, :-1]  # pixel r - 1
+    # per column, starts and ends alternate in row order: a start at r, an end after r - 1
+    s_idx = np.flatnonzero(on & ~before)
+    e_idx = np.flatnonzero(before & ~on)
+    col = s_idx // (n + 1)
+    start = s_idx - col * (n + 1)
+    end = e_idx - (e_idx // (n + 1)) * (n + 1) - 1
     if min_len > 1:
         ok = end - start + 1 >= min_len
         col, start, end = col[ok], start[ok], end[ok]
