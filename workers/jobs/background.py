@@ -6,20 +6,18 @@ from __future__ import annotations
 import queue
 import threading
 from collections.abc import Iterator
-from typing import Any, Generic, TypeVar
+from typing import Any, TypeVar
 
 T = TypeVar("T")
 _END = object()
 
 
-class BackgroundIter(Iterator[T], Generic[T]):
-    """The items of ``it``, produced in a daemon thread up to ``depth`` items ahead.
+def background_iter(it: Iterator[T], depth: int, name: str = "simt-background") -> Iterator[T]:
+    """Yield the items of ``it``, produced in a daemon thread up to ``depth`` items ahead.
 
-    The thread starts at once (not at the first ``next``), so work that releases the GIL
-    (decoding, OpenCV drawing, encoding) overlaps with whatever the caller does before it
-    consumes, such as importing the analysis modules. The order is unchanged; an exception
-    raised by ``it`` is re-raised here after the items before it; :meth:`close` (also on
-    leaving a ``with`` block, or when the consumer stops early) stops and joins the thread.
+    Work that releases the GIL (decoding, OpenCV drawing, encoding) then overlaps with the
+    consumer. The order is unchanged; an exception raised by ``it`` is re-raised here after
+    the items before it; closing the returned generator stops and joins the thread.
 
     Parameters
     ----------
@@ -29,71 +27,41 @@ class BackgroundIter(Iterator[T], Generic[T]):
     name : str
         Thread name.
     """
+    q: queue.Queue[Any] = queue.Queue(maxsize=max(1, depth))
+    stop = threading.Event()
 
-    def __init__(self, it: Iterator[T], depth: int, name: str = "simt-background") -> None:
-        self._q: queue.Queue[Any] = queue.Queue(maxsize=max(1, depth))
-        self._stop = threading.Event()
-        self._done = False
-        self._it = it
-        self._th = threading.Thread(target=self._produce, name=name, daemon=True)
-        self._th.start()
-
-    def _produce(self) -> None:
+    def produce() -> None:
         try:
-            for item in self._it:
-                while not self._stop.is_set():
+            for item in it:
+                while not stop.is_set():
                     try:
-                        self._q.put(item, timeout=0.1)
+                        q.put(item, timeout=0.1)
                         break
                     except queue.Full:
                         continue
-                if self._stop.is_set():
+                if stop.is_set():
                     return
-            self._q.put(_END)
+            q.put(_END)
         except BaseException as exc:  # forwarded to the consumer
-            self._q.put(exc)
+            q.put(exc)
 
-    def __iter__(self) -> BackgroundIter[T]:
-        return self
-
-    def __next__(self) -> T:
-        if self._done:
-            raise StopIteration
-        item = self._q.get()
-        if item is _END:
-            self.close()
-            raise StopIteration
-        if isinstance(item, BaseException):
-            self.close()
-            raise item
-        return item
-
-    def close(self) -> None:
-        """Stop the producer thread and wait for it (idempotent)."""
-        self._done = True
-        self._stop.set()
-        while self._th.is_alive():  # unblock a producer waiting on a full queue
+    th = threading.Thread(target=produce, name=name, daemon=True)
+    th.start()
+    try:
+        while True:
+            item = q.get()
+            if item is _END:
+                return
+            if isinstance(item, BaseException):
+                raise item
+            yield item
+    finally:
+        stop.set()
+        while th.is_alive():  # unblock a producer waiting on a full queue
             try:
-                self._q.get_nowait()
+                q.get_nowait()
             except queue.Empty:
-                self._th.join(timeout=0.05)
-
-    def __enter__(self) -> BackgroundIter[T]:
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        self.close()
-
-    def __del__(self) -> None:
-        if not self._done:
-            self._stop.set()
-
-
-def background_iter(
-    it: Iterator[T], depth: int, name: str = "simt-background"
-) -> BackgroundIter[T]:
-    """Start a :class:`BackgroundIter` over ``it`` (see there)."""
-    return BackgroundIter(it, depth, name)
+                th.join(timeout=0.05)
 
 
 def limit_malloc_arenas(n: int = 2) -> bool:

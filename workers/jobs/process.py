@@ -20,25 +20,16 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import numpy.typing as npt
 
-from jobs.background import background_iter
 from jobs.video_io import VideoReader
-from pipeline.errors import CalibrationError, ParamsError, ScanlineError, SimtError
-from pipeline.scanline import Scanline, check_in_frame
+from pipeline.config import EngineParams
+from pipeline.engine import EngineTrack, ScanlineEngine
+from pipeline.errors import CalibrationError, ScanlineError, SimtError
+from pipeline.scanline import Scanline
 
 if TYPE_CHECKING:
-    from collections.abc import Mapping
-
     from pipeline.calibration.model import Calibration
-    from pipeline.config import EngineParams
-    from pipeline.engine import EngineTrack
-
-# The analysis modules (pydantic, OpenCV, SciPy: ~0.3 s of imports) are imported inside
-# process_video once the decoder thread runs, so start-up overlaps with decoding.
 
 PICTURE_BUDGET = 32 << 20  # bytes of BGR STmap pictures rendered at the same time
-#: frames the decoder runs ahead at least (samples only: 64 frames of 9 2.7K scanlines are
-#: ~1.3 MB); it decodes while the analysis modules load and the engine is built
-STARTUP_AHEAD = 64
 
 log = logging.getLogger(__name__)
 
@@ -108,7 +99,7 @@ def process_video(
     scanlines: list[Scanline],
     *,
     calibration: dict[str, Any] | None = None,
-    params: EngineParams | Mapping[str, Any] | None = None,
+    params: EngineParams | None = None,
     progress: ProgressFn | None = None,
     stmap_sink: StmapSink | None = None,
     decode_ahead: int = 0,
@@ -124,8 +115,7 @@ def process_video(
     calibration : dict, optional
         CALIB.json content; when given each track gets ``world`` columns from
         ``pipeline.georef.georeference_track``.
-    params : EngineParams or mapping, optional
-        A mapping is validated as :class:`pipeline.config.EngineParams` overrides.
+    params : EngineParams, optional
     progress : callable (fraction, stage), optional
         Called at least once per time window; stages ``decode``, ``extract``,
         ``georeference``, ``done``.
@@ -133,8 +123,8 @@ def process_video(
         Receives each STmap picture with the trajectories drawn. It is called from worker
         threads, concurrently for different scanlines.
     decode_ahead : int
-        Frames the decoder may run ahead in its background thread while a time window is
-        analysed (at least ``STARTUP_AHEAD``). More overlaps the analysis of long videos
+        Frames the decoder may run ahead in a background thread while a time window is
+        analysed (0: decode and analyse in turn). It overlaps the analysis of long videos
         with decoding, at the price of the decoder's working memory during the analysis
         (+25 MB peak on a 20-minute 2.7K video; see bench/README.md).
 
@@ -148,14 +138,13 @@ def process_video(
         Unreadable, truncated or empty video.
     ScanlineError
         Scanlines missing or outside the frame.
-    ParamsError
-        Invalid parameter overrides.
     CalibrationError
         Calibration rejected by the georeferencing.
     """
     t0 = time.perf_counter()
     if not scanlines:
         raise ScanlineError("at least one scanline is needed")
+    camera = _parse_calibration(calibration) if calibration is not None else None
 
     def report(frac: float, stage: str) -> None:
         if progress is not None:
@@ -163,37 +152,24 @@ def process_video(
 
     with VideoReader(path) as reader:
         fps = reader.fps
-        check_in_frame(scanlines, (reader.width, reader.height))
-        # the engine samples the scanlines' pixels in this order (ScanlineEngine.pixel_uv);
-        # the chroma cue is gathered whatever the params say (dropped below when off)
-        uv = np.concatenate([s.pixels() for s in scanlines], axis=0)
-        samples_iter = background_iter(
-            reader.iter_samples(uv, chroma=True),
-            max(STARTUP_AHEAD, decode_ahead),
-            "simt-decode",
+        engine = ScanlineEngine(
+            scanlines,
+            fps,
+            (reader.width, reader.height),
+            params,
+            reader.expected_frames or None,
+            camera=camera,
         )
-        try:
-            camera = _parse_calibration(calibration) if calibration is not None else None
-            from pipeline.engine import ScanlineEngine
-
-            engine = ScanlineEngine(
-                scanlines,
-                fps,
-                (reader.width, reader.height),
-                _engine_params(params),
-                reader.expected_frames or None,
-                camera=camera,
-            )
-            n_take = engine.channels * uv.shape[0]
-            expected = max(reader.expected_frames, 1)
-            report(0.0, "decode")
-            step = max(1, round(fps))  # progress about once per second of video
-            for n, samples in enumerate(samples_iter, start=1):
-                analysed = engine.push(samples[:n_take])
-                if analysed or n % step == 0:
-                    report(0.9 * min(n / expected, 1.0), "decode")
-        finally:
-            samples_iter.close()  # before the reader closes its decoder
+        expected = max(reader.expected_frames, 1)
+        report(0.0, "decode")
+        step = max(1, round(fps))  # progress about once per second of video
+        samples_iter = reader.iter_samples(
+            engine.pixel_uv, prefetch=max(0, decode_ahead), chroma=engine.channels == 2
+        )
+        for n, samples in enumerate(samples_iter, start=1):
+            analysed = engine.push(samples)
+            if analysed or n % step == 0:
+                report(0.9 * min(n / expected, 1.0), "decode")
         frames = reader.frames_read
         width, height = reader.width, reader.height
     report(0.9, "extract")
@@ -242,19 +218,6 @@ def process_video(
         tracks=tracks,
         direction=direction,
     )
-
-
-def _engine_params(params: EngineParams | Mapping[str, Any] | None) -> EngineParams:
-    from pipeline.config import EngineParams
-
-    if params is None:
-        return EngineParams()
-    if isinstance(params, EngineParams):
-        return params
-    try:
-        return EngineParams(**params)
-    except (TypeError, ValueError) as exc:
-        raise ParamsError(f"invalid params: {exc}") from exc
 
 
 def _to_result(t: EngineTrack, fps: float) -> TrackResult:

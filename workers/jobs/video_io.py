@@ -164,46 +164,42 @@ class VideoReader:
         uv : ndarray of int, shape (P, 2)
             ``(u, v)`` pixel coordinates (all scanlines concatenated).
         prefetch : int
-            When positive, decoding starts at once in a background thread and runs up to
-            this many frames ahead of the consumer, so the decoder keeps going while the
-            consumer gets ready or analyses a time window (only the samples are queued:
-            ``prefetch * P`` bytes). The result is then a
-            :class:`jobs.background.BackgroundIter`: close it when stopping early.
+            When positive, decoding runs in a background thread up to this many frames
+            ahead of the consumer, so the decoder keeps going while the consumer analyses
+            a time window (only the samples are queued: ``prefetch * P`` bytes).
         chroma : bool
             Also yield each pixel's colourfulness ``|U - 128| + |V - 128|`` (capped at 255),
             read from the chroma planes at their subsampled resolution: a blue or red car can
             have the luma of the pavement, never its chroma. Grey video gives zeros.
 
-        Returns
-        -------
-        iterator of ndarray of uint8, shape (P,) or (2P,) with ``chroma``
-            Luma of the pixels in frame order, followed by their chroma when asked. Each
-            array is freshly allocated per frame.
+        Yields
+        ------
+        ndarray of uint8, shape (P,) or (2P,) with ``chroma``
+            Luma of the pixels in frame order, followed by their chroma when asked. The array
+            is freshly allocated per frame.
 
         Raises
         ------
         VideoError
-            Pixels outside the frame (at once); decoding error, no frame at all, or fewer
-            frames than announced (truncated), while iterating.
+            Decoding error, no frame at all, or fewer frames than announced (truncated).
         """
-        pix: npt.NDArray[np.int64] = np.asarray(uv, dtype=np.int64)
-        if pix.ndim != 2 or pix.shape[1] != 2:
-            raise ValueError("uv must have shape (P, 2)")
-        if pix.size and (
-            pix[:, 0].min() < 0
-            or pix[:, 1].min() < 0
-            or pix[:, 0].max() >= self.width
-            or pix[:, 1].max() >= self.height
-        ):
-            raise VideoError(f"scanline pixels fall outside the {self.width}x{self.height} frame")
-        samples = self._samples(pix, chroma)
         if prefetch > 0:
             from jobs.background import background_iter
 
-            return background_iter(samples, prefetch, "simt-decode")
-        return samples
-
-    def _samples(self, uv: npt.NDArray[np.int64], chroma: bool) -> Iterator[npt.NDArray[np.uint8]]:
+            yield from background_iter(
+                self.iter_samples(uv, chroma=chroma), prefetch, "simt-decode"
+            )
+            return
+        uv = np.asarray(uv, dtype=np.int64)
+        if uv.ndim != 2 or uv.shape[1] != 2:
+            raise ValueError("uv must have shape (P, 2)")
+        if uv.size and (
+            uv[:, 0].min() < 0
+            or uv[:, 1].min() < 0
+            or uv[:, 0].max() >= self.width
+            or uv[:, 1].max() >= self.height
+        ):
+            raise VideoError(f"scanline pixels fall outside the {self.width}x{self.height} frame")
         u = uv[:, 0]
         v = uv[:, 1]
         flat: npt.NDArray[np.int64] | None = None

@@ -188,15 +188,36 @@ def histogram_valleys(
     return peak, t1, t2
 
 
+def _gauss_kernel(sigma: float, truncate: float = 4.0) -> F64:
+    radius = int(truncate * sigma + 0.5)
+    x = np.arange(-radius, radius + 1, dtype=np.float64)
+    k = np.exp(-0.5 * (x / sigma) ** 2)
+    return np.asarray(k / k.sum(), dtype=np.float64)
+
+
+_GAUSS8 = _gauss_kernel(8.0)
+
+
 def _spatially_consistent_peak(h: F64, peak: I64, vote_rows: int) -> I64:
     """Pick, per row, the candidate mode most shared by neighbouring rows (see above)."""
-    from scipy.ndimage import gaussian_filter1d, maximum_filter1d, uniform_filter1d
-
+    # OpenCV filters, not scipy.ndimage: its import alone costs ~0.17 s of every `simt process`
     n = h.shape[0]
     hmax = h.max(axis=1, keepdims=True)
-    is_max = (h >= maximum_filter1d(h, 9, axis=1, mode="constant")) & (h >= 0.1 * hmax) & (h > 0)
-    spread = gaussian_filter1d(is_max.astype(np.float64), 8.0, axis=1, mode="constant")
-    votes = uniform_filter1d(spread, 2 * vote_rows + 1, axis=0, mode="nearest")
+    # local maxima over 9 grey levels (h >= 0, so the zero padding never wins)
+    pad = np.zeros((n, h.shape[1] + 8), dtype=np.float64)
+    pad[:, 4:-4] = h
+    local_max = np.lib.stride_tricks.sliding_window_view(pad, 9, axis=1).max(axis=2)
+    is_max = (h >= local_max) & (h >= 0.1 * hmax) & (h > 0)
+    # each mode spread over the grey levels (sigma 8, zero outside 0..255) ...
+    spread = cv2.sepFilter2D(
+        is_max.astype(np.float64),
+        cv2.CV_64F,
+        _GAUSS8,
+        np.ones(1, np.float64),
+        borderType=cv2.BORDER_CONSTANT,
+    )
+    # ... and averaged over 2 * vote_rows + 1 rows (edge rows repeated)
+    votes = cv2.blur(spread, (1, 2 * vote_rows + 1), borderType=cv2.BORDER_REPLICATE)
     rows = np.arange(n)
     strong = is_max & (h >= 0.25 * hmax)
     alt = np.argmax(np.where(strong, votes, -1.0), axis=1).astype(np.int64)

@@ -31,20 +31,6 @@ def test_decoder_error_is_raised_in_the_consumer_after_the_good_frames() -> None
     assert got == list(range(37))
 
 
-def test_production_starts_before_the_first_next() -> None:
-    """The producer runs while the caller still gets ready (imports, engine set-up)."""
-    started = threading.Event()
-
-    def gen() -> Iterator[int]:
-        started.set()
-        yield from range(3)
-
-    it = background_iter(gen(), 8)
-    assert started.wait(5.0)
-    assert list(it) == [0, 1, 2]
-    assert list(it) == []
-
-
 def test_consumer_stopping_early_ends_the_decoder_thread() -> None:
     before = threading.active_count()
     it = background_iter(_items(10**9), 4)

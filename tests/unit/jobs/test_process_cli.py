@@ -5,7 +5,6 @@ from __future__ import annotations
 import argparse
 import csv
 import json
-import threading
 from fractions import Fraction
 from pathlib import Path
 from typing import Any
@@ -15,7 +14,6 @@ import numpy as np
 import pytest
 
 from jobs.process import process_video
-from pipeline.errors import ParamsError, ScanlineError
 from pipeline.scanline import parse_scanlines
 from simt.commands import process as process_cmd
 
@@ -109,11 +107,10 @@ def test_decode_ahead_gives_the_same_trajectories(clip: tuple[Path, Path]) -> No
     video, sl = clip
     scan = parse_scanlines(json.loads(sl.read_text()), (W, H))
     a = process_video(video, scan)
-    b = process_video(video, scan, decode_ahead=256)
+    b = process_video(video, scan, decode_ahead=16)
     assert len(a.tracks) == len(b.tracks) == len(VEHICLES)
     for ta, tb in zip(
-        sorted(a.tracks, key=lambda t: t.frame[0]),
-        sorted(b.tracks, key=lambda t: t.frame[0]),
+        sorted(a.tracks, key=lambda t: t.frame[0]), sorted(b.tracks, key=lambda t: t.frame[0]),
         strict=True,
     ):
         np.testing.assert_array_equal(ta.frame, tb.frame)
@@ -122,22 +119,6 @@ def test_decode_ahead_gives_the_same_trajectories(clip: tuple[Path, Path]) -> No
         _parser().parse_args(
             ["process", str(video), "--scanlines", str(sl), "--out", "x", "--decode-ahead", "-1"]
         )
-
-
-def test_params_mapping_is_validated_after_the_decoder_started(clip: tuple[Path, Path]) -> None:
-    """Overrides as a mapping work; bad ones are a ParamsError and stop the decoder thread."""
-    video, sl = clip
-    scan = parse_scanlines(json.loads(sl.read_text()), (W, H))
-    before = threading.active_count()
-    grey = process_video(video, scan, params={"chroma": False})
-    assert len(grey.tracks) == len(VEHICLES)
-    with pytest.raises(ParamsError, match="invalid params"):
-        process_video(video, scan, params={"window_s": -1})
-    with pytest.raises(ScanlineError, match="leaves the 192x64 frame"):
-        process_video(
-            video, parse_scanlines({"scanlines": [{"id": "X", "points": [[0, 0], [300, 10]]}]})
-        )
-    assert threading.active_count() == before
 
 
 def test_cli_writes_outputs(clip: tuple[Path, Path], tmp_path: Path) -> None:

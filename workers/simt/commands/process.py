@@ -94,9 +94,11 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _run(args: argparse.Namespace) -> int:
-    # only light modules here: process_video starts the decoder, then imports the analysis
+    import cv2
+
     from jobs.process import process_video, vehicle_counts
     from jobs.video_io import probe
+    from pipeline.config import EngineParams
     from pipeline.errors import SimtError
     from pipeline.scanline import parse_scanlines
 
@@ -106,9 +108,10 @@ def _run(args: argparse.Namespace) -> int:
         return 2
     sl_obj = _load_json(args.scanlines, "scanlines")
     calib = _load_json(args.calibration, "calibration") if args.calibration else None
-    params = _load_json(args.params, "params") if args.params else None
-    if params is not None and not isinstance(params, dict):
-        print("simt process: invalid params: expected a JSON object", file=sys.stderr)
+    try:
+        params = EngineParams(**_load_json(args.params, "params")) if args.params else None
+    except ValueError as exc:
+        print(f"simt process: invalid params: {exc}", file=sys.stderr)
         return 2
 
     out: Path = args.out
@@ -148,8 +151,6 @@ def _run(args: argparse.Namespace) -> int:
             bar.refresh()
 
     def sink(sid: str, img: np.ndarray) -> None:
-        import cv2
-
         cv2.imwrite(str(stdir / f"{sid}.png"), img, [cv2.IMWRITE_PNG_COMPRESSION, 1])
 
     try:
