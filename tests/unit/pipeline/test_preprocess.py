@@ -12,8 +12,11 @@ from pipeline.preprocess import (
     remove_shadows,
     replace_rows,
     row_histograms,
+    segment_weights,
+    smooth_levels,
     static_noise_rows,
 )
+from pipeline.preprocess import _spatially_consistent_peak as consistent_peak
 
 
 def _road(rows: int, cols: int, seed: int = 0) -> np.ndarray:
@@ -95,3 +98,44 @@ def test_illumination_offsets_follow_global_drift() -> None:
     off = illumination_offsets(g.astype(np.uint8), np.full(100, 110))
     assert np.abs(off - drift).max() < 3.0
     assert np.abs(off - drift).mean() < 1.0
+
+
+def test_segment_weights_cap_each_constant_stretch() -> None:
+    """Per row, a stretch between jumps > `jump` weighs min(1, cap / its length) per pixel."""
+    rng = np.random.default_rng(5)
+    g = np.repeat(rng.integers(0, 256, (7, 12)).astype(np.uint8), rng.integers(1, 9, 12), axis=1)
+    w = segment_weights(g, 10, 4)
+    for r in range(g.shape[0]):
+        cuts = [0, *[t for t in range(1, g.shape[1]) if abs(int(g[r, t]) - int(g[r, t - 1])) > 10]]
+        for a, b in zip(cuts, [*cuts[1:], g.shape[1]], strict=True):
+            np.testing.assert_allclose(w[r, a:b], min(1.0, 4 / (b - a)), rtol=1e-6)
+
+
+def test_consistent_peak_filters_match_scipy_ndimage() -> None:
+    """The OpenCV filters reproduce scipy.ndimage's (which `simt process` no longer imports)."""
+    from scipy.ndimage import gaussian_filter1d, maximum_filter1d, uniform_filter1d
+
+    def reference(h: np.ndarray, peak: np.ndarray, vote_rows: int) -> np.ndarray:
+        n = h.shape[0]
+        hmax = h.max(axis=1, keepdims=True)
+        is_max = (h >= maximum_filter1d(h, 9, axis=1, mode="constant")) & (h >= 0.1 * hmax)
+        is_max &= h > 0
+        spread = gaussian_filter1d(is_max.astype(np.float64), 8.0, axis=1, mode="constant")
+        votes = uniform_filter1d(spread, 2 * vote_rows + 1, axis=0, mode="nearest")
+        rows = np.arange(n)
+        strong = is_max & (h >= 0.25 * hmax)
+        alt = np.argmax(np.where(strong, votes, -1.0), axis=1)
+        switch = strong[rows, alt] & (votes[rows, alt] > 1.5 * votes[rows, peak])
+        return np.where(switch & (np.abs(alt - peak) > 8), alt, peak)
+
+    rng = np.random.default_rng(2)
+    switched = 0
+    for trial in range(12):
+        g = _road(150, 300, trial)
+        g[:, rng.integers(0, 150) :][: rng.integers(20, 150)] = rng.integers(20, 240)  # a queue
+        h = smooth_levels(row_histograms(g, 2), 2.0)
+        peak = np.argmax(h, axis=1)
+        got = consistent_peak(h, peak, 60)
+        np.testing.assert_array_equal(got, reference(h, peak, 60))
+        switched += int((got != peak).sum())
+    assert switched > 0  # the vote did change some rows' peak

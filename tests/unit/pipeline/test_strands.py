@@ -94,3 +94,24 @@ def test_masks_match_the_definitions_on_random_stmaps() -> None:
                 np.abs(c - gi[:, 2 * dt :]) >= thr
             )
             assert np.array_equal(time_difference(g, dt, thr), ref)
+
+
+def test_column_runs_match_a_per_column_scan_on_random_masks() -> None:
+    rng = np.random.default_rng(3)
+    for _ in range(20):
+        m = rng.random((int(rng.integers(1, 40)), int(rng.integers(1, 30)))) < rng.random()
+        want: list[tuple[int, int, int]] = []
+        for c in range(m.shape[1]):
+            r = 0
+            while r < m.shape[0]:
+                if m[r, c]:
+                    r1 = r
+                    while r1 + 1 < m.shape[0] and m[r1 + 1, c]:
+                        r1 += 1
+                    want.append((c, r, r1))
+                    r = r1 + 1
+                else:
+                    r += 1
+        col, st, en = column_runs(m.astype(np.uint8) * 255)
+        assert list(zip(col.tolist(), st.tolist(), en.tolist(), strict=True)) == want
+        assert col.dtype == st.dtype == en.dtype == np.int64
