@@ -45,7 +45,7 @@ from pipeline.preprocess import (
     segment_weights,
     static_noise_rows,
 )
-from pipeline.scanline import Scanline, check_in_frame
+from pipeline.scanline import Scanline
 from pipeline.stmap import PictureAccumulator, Window, WindowBuffer
 from pipeline.strands import (
     background_mask,
@@ -176,10 +176,17 @@ class ScanlineEngine:
         lanes: list[_Lane] = []
         off = 0
         uv: list[I64] = []
-        if frame_size is not None:
-            check_in_frame(scanlines, frame_size)
         for sl in scanlines:
             pix = sl.pixels()
+            if frame_size is not None:
+                w, h = frame_size
+                if (
+                    pix[:, 0].min() < 0
+                    or pix[:, 1].min() < 0
+                    or pix[:, 0].max() >= w
+                    or pix[:, 1].max() >= h
+                ):
+                    raise ScanlineError(f"scanline {sl.id!r} leaves the {w}x{h} frame")
             length = int(pix.shape[0])
             lanes.append(
                 _Lane(

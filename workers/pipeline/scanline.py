@@ -243,17 +243,3 @@ def scanlines_to_json(scanlines: Sequence[Scanline]) -> dict[str, Any]:
             d["movement"] = sl.movement
         res.append(d)
     return {"scanlines": res}
-
-
-def check_in_frame(scanlines: Sequence[Scanline], frame_size: tuple[int, int]) -> None:
-    """Raise :class:`ScanlineError` when a scanline's pixels leave a ``(w, h)`` frame."""
-    w, h = frame_size
-    for sl in scanlines:
-        pix = sl.pixels()
-        if (
-            pix[:, 0].min() < 0
-            or pix[:, 1].min() < 0
-            or pix[:, 0].max() >= w
-            or pix[:, 1].max() >= h
-        ):
-            raise ScanlineError(f"scanline {sl.id!r} leaves the {w}x{h} frame")

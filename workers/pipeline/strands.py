@@ -273,9 +273,8 @@ def column_runs(mask: U8 | B, min_len: int = 1) -> tuple[I64, I64, I64]:
     # per column, starts and ends alternate in row order: a start at r, an end after r - 1
     s_idx = np.flatnonzero(on & ~before)
     e_idx = np.flatnonzero(before & ~on)
-    col = s_idx // (n + 1)
-    start = s_idx - col * (n + 1)
-    end = e_idx - (e_idx // (n + 1)) * (n + 1) - 1
+    col, start = np.divmod(s_idx, n + 1)
+    end = e_idx % (n + 1) - 1
     if min_len > 1:
         ok = end - start + 1 >= min_len
         col, start, end = col[ok], start[ok], end[ok]
