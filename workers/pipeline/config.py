@@ -143,6 +143,13 @@ class EngineParams(BaseModel):
     )
     birth_zone_frac: float = Field(0.35, gt=0.0, le=1.0)
     start_birth_s: float = Field(1.0, ge=0.0, le=60.0)
+    entry_trace_s: float = Field(
+        3.0,
+        ge=0.0,
+        le=30.0,
+        description="a new track's front is traced back through the first rows for up to this "
+        "long, to where its strand came in (0: off)",
+    )
     confirm_frames: int = Field(5, ge=1, le=100)
     min_track_progress_frac: float = Field(0.25, ge=0.0, le=1.0)
     min_headway_s: float = Field(

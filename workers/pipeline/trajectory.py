@@ -12,7 +12,10 @@ traffic moves towards increasing rows):
   and through long stops (``max_stop_s`` once halted: a waiting vehicle does not vanish when
   the background model absorbs it);
 * new tracks start near the entry (or anywhere in the first ``start_birth_s`` of the video)
-  and must be confirmed by ``confirm_frames`` detections.
+  and must be confirmed by ``confirm_frames`` detections; a track born on a strand that comes
+  in through the first rows is traced back along that strand's end to where it came in
+  (``entry_trace_s``: a creeping vehicle's strand is long enough to start a track only
+  seconds after its front crossed the first point).
 
 Finished tracks are made monotone by weighted isotonic regression and extrapolated to the
 entry point when they were first seen just after it.
@@ -21,6 +24,7 @@ entry point when they were first seen just after it.
 from __future__ import annotations
 
 import math
+from collections import deque
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -32,6 +36,7 @@ F64 = npt.NDArray[np.float64]
 I64 = npt.NDArray[np.int64]
 
 STOP_V = 0.15  # px/frame below which a track counts as halted
+ENTRY_START_ROWS = 2  # a run starting this close to the first row comes in through it
 MIN_BIRTH_PROGRESS = 3.0  # px a new track must advance before it is confirmed
 
 
@@ -130,6 +135,12 @@ class Tracker:
         #: front inside a merged platoon may then start a track a car's spacing behind
         #: the vehicle ahead
         self.ground_m: F64 | None = None
+        #: per column (frame ``_entry_t0 + i``): end row of the run that starts at the first
+        #: rows (-1: none), the last ``entry_trace_s`` seconds; a new track's front is traced
+        #: back through it to where the strand came in
+        self.entry_trace = max(0, round(p.entry_trace_s * fps))
+        self._entry_end: deque[int] = deque(maxlen=max(1, self.entry_trace))
+        self._entry_t0 = 0
 
     # ------------------------------------------------------------------------------------
     def step_block(
@@ -175,6 +186,15 @@ class Tracker:
             ee_all = edge_runs[2].tolist()
         for c in range(ncols):
             i0, i1 = bounds[c], bounds[c + 1]
+            if self.entry_trace:
+                t = frame0 + c
+                if len(self._entry_end) == self._entry_end.maxlen:
+                    self._entry_t0 += 1
+                elif not self._entry_end:
+                    self._entry_t0 = t
+                self._entry_end.append(
+                    en_all[i0] if i0 < i1 and st_all[i0] <= ENTRY_START_ROWS else -1
+                )
             if i0 == i1 and not self.active:
                 continue
             fe = fe_all[fb[c] : fb[c + 1]] if fine is not None else []
@@ -401,6 +421,8 @@ class Tracker:
                     self.active.remove(tr)
                 tr = self._spawn(t, float(e), float(a), start_born=start_phase, late=late)
                 tr.strength = e - a + 1
+                if self.entry_trace and not start_phase and not late and a <= ENTRY_START_ROWS:
+                    self._trace_entry(tr)
                 if rear_most == math.inf:
                     rear_most = min((x.s for x in self.active if not stuck(x)), default=math.inf)
                 rear_most = min(rear_most, float(e))
@@ -425,6 +447,48 @@ class Tracker:
         tr.own.append(not inner)
         self.active.append(tr)
         return tr
+
+    def _trace_entry(self, tr: _Track) -> None:
+        """Prepend a new track's front as it came in through the first rows.
+
+        A strand is only born once it is ``min_vehicle_px`` long, which a vehicle creeping in
+        at a fraction of a pixel per frame reaches seconds after its front crossed the first
+        point. In the columns before, the same strand is the run starting at the first rows,
+        its end (the front) lower the earlier the column. The trace follows that end back while
+        it is not ahead of the later one (by more than a pixel) and stops where no run starts
+        at the first rows; it is kept only if it gets down to within ``ENTRY_START_ROWS`` + 2
+        rows of the first one (else it ran into the strand of the vehicle ahead). The traced
+        columns count as measurements (they are the strand's end).
+        """
+        t = tr.born
+        hist = self._entry_end
+        last = t - self._entry_t0  # index of column t
+        if last <= 0 or last >= len(hist):
+            return
+        prev = tr.s
+        fr: list[int] = []
+        fo: list[float] = []
+        for i in range(last - 1, -1, -1):
+            e = hist[i]
+            if e < 0 or e > prev + 1 or e < prev - self.p.vmax_px_per_frame:
+                break
+            fr.append(self._entry_t0 + i)
+            fo.append(float(e))
+            prev = min(prev, float(e))
+        if not fr or fo[-1] > ENTRY_START_ROWS + 2:
+            return
+        fr.reverse()
+        fo.reverse()
+        # monotone up to the birth front
+        fo_arr = np.minimum.accumulate(np.minimum(fo, tr.s)[::-1])[::-1].tolist()
+        n = len(fr)
+        tr.frames[:0] = fr
+        tr.fronts[:0] = fo_arr
+        tr.rears[:0] = [math.nan] * n
+        tr.det[:0] = [True] * n
+        tr.sup[:0] = [True] * n
+        tr.moving[:0] = [False] * n
+        tr.own[:0] = [True] * n
 
     def _inner_births(self, t: int, st: list[int], en: list[int], cands: list[int]) -> None:
         """Tracks for fronts hidden in the merged strand of the vehicle ahead (calibrated).

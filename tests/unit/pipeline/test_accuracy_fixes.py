@@ -189,3 +189,44 @@ def test_a_waiting_head_that_leaves_at_speed_is_trimmed() -> None:
     assert _false_head(gradual, FPS) == 0
     # one that never waited has no head
     assert _false_head(6.0 * np.arange(90, dtype=np.float64), FPS) == 0
+
+
+def _creeping_entry_runs(creep: float, n: int = 200) -> tuple[np.ndarray, ...]:
+    """One long vehicle creeping in through the first row at ``creep`` rows/frame from frame 30
+    (its rear still before the scanline), then driving off at 3 rows/frame from frame 70."""
+    cols, st, en = [], [], []
+    for t in range(30, n):
+        front = creep * (t - 30) if t < 70 else creep * 40 + 3.0 * (t - 70)
+        if front >= 199:
+            break
+        cols.append(t)
+        st.append(0)
+        en.append(int(front))
+    i64 = lambda x: np.asarray(x, dtype=np.int64)  # noqa: E731
+    return i64(cols), i64(st), i64(en)
+
+
+def test_new_track_is_traced_back_to_where_its_strand_came_in() -> None:
+    """A strand starts a track only once it is ``min_vehicle_px`` long; a car creeping in at
+    0.15 px/frame is that long a second after its front crossed the first point. The trace
+    follows the strand's end back through the first rows, so the entry is on time."""
+    from pipeline.config import EngineParams
+    from pipeline.evaluate import Track, track_events
+    from pipeline.trajectory import Tracker, keep_track, smooth_track
+
+    def entry_s(trace_s: float) -> float | None:
+        p = EngineParams(entry_trace_s=trace_s)
+        tr = Tracker(200, FPS, p)
+        runs = _creeping_entry_runs(0.15)
+        tr.step_block(0, 200, *runs)
+        kept = [r for r in tr.finish() if keep_track(r, 200, FPS, p)]
+        assert len(kept) == 1
+        tj = smooth_track(kept[0], 200, FPS)
+        assert np.all(np.diff(tj.frames) == 1) and np.all(np.diff(tj.rows) >= 0)
+        t = Track("a", "sl", tj.frames, tj.frames / FPS, tj.rows)
+        return track_events(t, 199.0)[0]
+
+    truth = 30 / FPS
+    traced, untraced = entry_s(3.0), entry_s(0.0)
+    assert traced is not None and abs(traced - truth) <= 0.1
+    assert untraced is not None and untraced - truth > 0.5
