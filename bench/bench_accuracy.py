@@ -5,17 +5,27 @@ For each seed: ``simt synth`` (90 s, 1280x720, several lanes, queues, crossing t
 pooled. The seeds below were never used while the engine was tuned; pass others with --seeds.
 
     .venv/bin/python bench/bench_accuracy.py [--seeds 7001 7002 7003] [--seconds 90]
+
+It also breaks the truth events down by kind (entry, exit) and by how fast the vehicle's front
+crosses the point (under 1, 1-3, 3 or more px/frame: a car creeping into a queue that reaches
+back beyond the scanline crosses its first point at a fraction of a pixel per frame), with how
+many were matched and why the others were lost.
 """
 
 from __future__ import annotations
 
 import argparse
+import csv
 import json
 import subprocess
 import sys
 import tempfile
 import time
+from collections import Counter, defaultdict
 from pathlib import Path
+from typing import Any
+
+import numpy as np
 
 HELD_OUT = (7001, 7002, 7003)
 
@@ -24,6 +34,35 @@ def run(cmd: list[str]) -> None:
     r = subprocess.run(cmd, capture_output=True, text=True, check=False)
     if r.returncode != 0:
         raise SystemExit(f"{' '.join(cmd)} failed:\n{r.stderr[-3000:]}")
+
+
+SPEED_CLASSES = ((0.0, 1.0, "<1 px/frame"), (1.0, 3.0, "1-3 px/frame"), (3.0, np.inf, ">=3 px/frame"))
+
+
+def event_speeds(scene: Path, events_csv: Path) -> list[tuple[str, str, str]]:
+    """(kind, speed class, outcome) of every truth event of one scene.
+
+    The speed is the truth front's (``s_px``) over the 10 frames around the event.
+    """
+    fronts: dict[tuple[str, str], list[tuple[int, float]]] = defaultdict(list)
+    with (scene / "truth.csv").open(newline="") as fh:
+        for r in csv.DictReader(fh):
+            fronts[(r["scanline_id"], r["vehicle_id"])].append((int(r["frame"]), float(r["s_px"])))
+    fps = float(json.loads((scene / "scene.json").read_text()).get("fps", 30.0))
+    out = []
+    with events_csv.open(newline="") as fh:
+        for r in csv.DictReader(fh):
+            pts = sorted(fronts.get((r["scanline_id"], r["vehicle_id"]), []))
+            v = np.nan
+            if len(pts) >= 3:
+                f = np.array([p[0] for p in pts])
+                sp = np.array([p[1] for p in pts])
+                i = int(np.clip(np.searchsorted(f, float(r["truth_time_s"]) * fps), 1, f.size - 1))
+                j0, j1 = max(0, i - 5), min(f.size - 1, i + 5)
+                v = (sp[j1] - sp[j0]) / max(1, f[j1] - f[j0])
+            cls = next((name for lo, hi, name in SPEED_CLASSES if lo <= v < hi), "unknown")
+            out.append((r["kind"], cls, r["outcome"]))
+    return out
 
 
 def main() -> int:
@@ -38,6 +77,7 @@ def main() -> int:
         action="store_true",
         help="keep scenes already rendered in --work (same seed, seconds and size)",
     )
+    ap.add_argument("--params", type=Path, default=None, help="EngineParams overrides for simt process")
     args = ap.parse_args()
 
     simt = [sys.executable, "-m", "simt"]
@@ -45,6 +85,7 @@ def main() -> int:
     rows = []
     pooled = {"truth": 0, "detected": 0, "detected_err": 0, "events": 0, "matched": 0}
     lost: dict[str, int] = {}
+    by_speed: Counter[tuple[str, str, str]] = Counter()
     for seed in args.seeds:
         scene = work / f"seed{seed}"
         t0 = time.perf_counter()
@@ -52,11 +93,13 @@ def main() -> int:
             run([*simt, "synth", str(scene), "--seed", str(seed), "--seconds", str(args.seconds), "--size", args.size])  # fmt: skip
         t1 = time.perf_counter()
         run([*simt, "process", str(scene / "video.mp4"), "--scanlines", str(scene / "scanlines.json"),
-             "--calibration", str(scene / "camera.json"), "--out", str(scene / "run")])  # fmt: skip
+             "--calibration", str(scene / "camera.json"), "--out", str(scene / "run"),
+             *(["--params", str(args.params)] if args.params else [])])  # fmt: skip
         t2 = time.perf_counter()
         run([*simt, "evaluate", "--truth", str(scene), "--trajectories", str(scene / "run" / "trajectories.csv"),
              "--out", str(scene / "eval.json"), "--events", str(scene / "events.csv")])  # fmt: skip
         total = json.loads((scene / "eval.json").read_text())["total"]
+        by_speed.update(event_speeds(scene, scene / "events.csv"))
         per = json.loads((scene / "eval.json").read_text())["scanlines"]
         err = sum(abs(s["detected_count"] - s["truth_count"]) for s in per)
         pooled["truth"] += total["truth_count"]
@@ -87,13 +130,16 @@ def main() -> int:
             f"{100 * r['count_accuracy_per_scanline_abs']:9.2f} {100 * r['time_accuracy']:6.2f} "
             f"{r['time_error_median_s'] or 0:7.2f} {r['position_error_median_px'] or 0:7.1f}"
         )
-    summary = {
+    summary: dict[str, Any] = {
         "seeds": rows,
         "pooled_count_accuracy_per_scanline_abs": 1 - pooled["detected_err"] / max(1, pooled["truth"]),
         "pooled_count_accuracy_total": 1
         - abs(pooled["detected"] - pooled["truth"]) / max(1, pooled["truth"]),
         "pooled_time_accuracy": pooled["matched"] / max(1, pooled["events"]),
         "pooled_lost_events": lost,
+        "events_by_speed": [
+            {"kind": k, "speed": c, "outcome": o, "n": n} for (k, c, o), n in sorted(by_speed.items())
+        ],
         "targets": {"count_accuracy": 0.97, "time_accuracy": 0.95},
     }
     print(
@@ -106,6 +152,14 @@ def main() -> int:
         "truth events not matched, by cause (each scene's events.csv lists them): "
         + ", ".join(f"{k} {n} ({100 * n / n_ev:.1f} %)" for k, n in lost.items())
     )
+    print("truth events by kind and front speed at the point: matched / all (lost by cause)")
+    for kind in ("entry", "exit"):
+        for _, _, cls in (*SPEED_CLASSES, (0, 0, "unknown")):
+            cell = {o: n for (k, c, o), n in by_speed.items() if k == kind and c == cls}
+            if not cell:
+                continue
+            causes = ", ".join(f"{o} {n}" for o, n in sorted(cell.items()) if o != "matched")
+            print(f"  {kind:5} {cls:>13}: {cell.get('matched', 0)} / {sum(cell.values())} ({causes})")
     if args.json:
         args.json.write_text(json.dumps(summary, indent=2))
     return 0
