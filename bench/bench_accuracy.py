@@ -21,7 +21,7 @@ import subprocess
 import sys
 import tempfile
 import time
-from collections import Counter, defaultdict
+from collections import Counter
 from pathlib import Path
 from typing import Any
 
@@ -42,24 +42,22 @@ SPEED_CLASSES = ((0.0, 1.0, "<1 px/frame"), (1.0, 3.0, "1-3 px/frame"), (3.0, np
 def event_speeds(scene: Path, events_csv: Path) -> list[tuple[str, str, str]]:
     """(kind, speed class, outcome) of every truth event of one scene.
 
-    The speed is the truth front's (``s_px``) over the 10 frames around the event.
+    The speed is the truth front's (``s_px``) over the 10 frames around the event; the truth is
+    read as ``simt evaluate`` reads it.
     """
-    fronts: dict[tuple[str, str], list[tuple[int, float]]] = defaultdict(list)
-    with (scene / "truth.csv").open(newline="") as fh:
-        for r in csv.DictReader(fh):
-            fronts[(r["scanline_id"], r["vehicle_id"])].append((int(r["frame"]), float(r["s_px"])))
-    fps = float(json.loads((scene / "scene.json").read_text()).get("fps", 30.0))
+    from simt.commands.evaluate import load_inputs
+
+    inputs = load_inputs(scene, scene / "run" / "trajectories.csv")
+    fronts = {(t.scanline_id, str(t.id)): t for t in inputs["truth_tracks"]}
     out = []
     with events_csv.open(newline="") as fh:
         for r in csv.DictReader(fh):
-            pts = sorted(fronts.get((r["scanline_id"], r["vehicle_id"]), []))
+            t = fronts.get((r["scanline_id"], r["vehicle_id"]))
             v = np.nan
-            if len(pts) >= 3:
-                f = np.array([p[0] for p in pts])
-                sp = np.array([p[1] for p in pts])
-                i = int(np.clip(np.searchsorted(f, float(r["truth_time_s"]) * fps), 1, f.size - 1))
-                j0, j1 = max(0, i - 5), min(f.size - 1, i + 5)
-                v = (sp[j1] - sp[j0]) / max(1, f[j1] - f[j0])
+            if t is not None and t.frame.size >= 3:
+                i = int(np.clip(np.searchsorted(t.time_s, float(r["truth_time_s"])), 1, t.frame.size - 1))
+                j0, j1 = max(0, i - 5), min(t.frame.size - 1, i + 5)
+                v = (t.s_px[j1] - t.s_px[j0]) / max(1, t.frame[j1] - t.frame[j0])
             cls = next((name for lo, hi, name in SPEED_CLASSES if lo <= v < hi), "unknown")
             out.append((r["kind"], cls, r["outcome"]))
     return out

@@ -135,12 +135,12 @@ class Tracker:
         #: front inside a merged platoon may then start a track a car's spacing behind
         #: the vehicle ahead
         self.ground_m: F64 | None = None
-        #: per column (frame ``_entry_t0 + i``): end row of the run that starts at the first
-        #: rows (-1: none), the last ``entry_trace_s`` seconds; a new track's front is traced
-        #: back through it to where the strand came in
+        #: per column of the last ``entry_trace_s`` seconds, up to frame ``_entry_last``: end
+        #: row of the run that starts at the first rows (-1: none); a new track's front is
+        #: traced back through it to where its strand came in
         self.entry_trace = max(0, round(p.entry_trace_s * fps))
         self._entry_end: deque[int] = deque(maxlen=max(1, self.entry_trace))
-        self._entry_t0 = 0
+        self._entry_last = -1
 
     # ------------------------------------------------------------------------------------
     def step_block(
@@ -187,14 +187,10 @@ class Tracker:
         for c in range(ncols):
             i0, i1 = bounds[c], bounds[c + 1]
             if self.entry_trace:
-                t = frame0 + c
-                if len(self._entry_end) == self._entry_end.maxlen:
-                    self._entry_t0 += 1
-                elif not self._entry_end:
-                    self._entry_t0 = t
                 self._entry_end.append(
                     en_all[i0] if i0 < i1 and st_all[i0] <= ENTRY_START_ROWS else -1
                 )
+                self._entry_last = frame0 + c
             if i0 == i1 and not self.active:
                 continue
             fe = fe_all[fb[c] : fb[c + 1]] if fine is not None else []
@@ -460,19 +456,18 @@ class Tracker:
         rows of the first one (else it ran into the strand of the vehicle ahead). The traced
         columns count as measurements (they are the strand's end).
         """
-        t = tr.born
-        hist = self._entry_end
-        last = t - self._entry_t0  # index of column t
-        if last <= 0 or last >= len(hist):
+        if self._entry_last != tr.born:
             return
         prev = tr.s
         fr: list[int] = []
         fo: list[float] = []
-        for i in range(last - 1, -1, -1):
-            e = hist[i]
+        # the columns before the birth, latest first (the last entry is the birth column)
+        for k, e in enumerate(reversed(self._entry_end)):
+            if k == 0:
+                continue
             if e < 0 or e > prev + 1 or e < prev - self.p.vmax_px_per_frame:
                 break
-            fr.append(self._entry_t0 + i)
+            fr.append(tr.born - k)
             fo.append(float(e))
             prev = min(prev, float(e))
         if not fr or fo[-1] > ENTRY_START_ROWS + 2:
