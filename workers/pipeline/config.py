@@ -150,6 +150,14 @@ class EngineParams(BaseModel):
         description="a new track's front is traced back through the first rows for up to this "
         "long, to where its strand came in (0: off)",
     )
+    follow_leader_s: float = Field(
+        4.0,
+        ge=0.0,
+        le=10.0,
+        description="a track first measured inside the scanline gets its entry from the track "
+        "it follows (Newell's car-following shift, fitted on its first seconds of this length "
+        "and accepted when tight; 0: off)",
+    )
     confirm_frames: int = Field(5, ge=1, le=100)
     min_track_progress_frac: float = Field(0.25, ge=0.0, le=1.0)
     min_headway_s: float = Field(

@@ -121,6 +121,8 @@ class _Lane:
     crossings: int = 0
     motion_fwd: float = 0.0
     motion_abs: float = 0.0
+    #: ground distance (metres) of each pixel from the first one, when calibrated
+    ground_m: F64 | None = None
 
 
 class ScanlineEngine:
@@ -204,9 +206,11 @@ class ScanlineEngine:
             uv.append(pix)
             off += length
         self._lanes = lanes
-        if camera is not None and self.params.inner_births:
+        if camera is not None:
             for ln in lanes:
-                ln.tracker.ground_m = _ground_arclength(camera, ln.pix)
+                ln.ground_m = _ground_arclength(camera, ln.pix)
+                if self.params.inner_births:
+                    ln.tracker.ground_m = ln.ground_m
         self.pixel_uv: I64 = np.concatenate(uv, axis=0)
         #: sample channels per pixel: luma, and the chroma cue ``|U-128|+|V-128|`` when on
         self.channels = 2 if p.chroma else 1
@@ -481,6 +485,8 @@ class ScanlineEngine:
                 body_frac=p.dedup_body_frac,
             )
         lanes = {ln.sl.id: ln for ln in self._lanes}
+        if p.follow_leader_s > 0:
+            out = follow_leaders(out, lanes, self.fps, p.follow_leader_s)
         out = [_cleaned(t, lanes[t.scanline_id], self.fps) for t in out]
         order = {ln.sl.id: i for i, ln in enumerate(self._lanes)}
         out.sort(key=lambda t: (order[t.scanline_id], int(t.frames[0])))
@@ -800,6 +806,102 @@ def merge_standing_edges(
         drop[gone] = True
         tracks[keep] = _absorb(tracks[keep], tracks[gone])
     return [t for k, t in enumerate(tracks) if not drop[k]]
+
+
+FOLLOW_MOVING_M = 0.02  # m/frame (0.6 m/s at 30 fps): a follower sample used in the fit moves
+FOLLOW_MOVING_PX = 0.1  # px/frame, the same without calibration
+
+
+def follow_leaders(
+    tracks: list[EngineTrack], lanes: dict[str, _Lane], fps: float, fit_s: float
+) -> list[EngineTrack]:
+    """Entries of tracks first measured inside their scanline, from the vehicle they follow.
+
+    A track whose first measured front lies beyond the entry rows (its head is extrapolated or
+    missing) and which has a track of its lane ahead of it at that moment is fitted against
+    that leader with Newell's car-following shift (:mod:`pipeline.following`) on its measured
+    moving samples of the first ``fit_s`` seconds. When the fit is tight, the head before its
+    first measurement is replaced by the leader's trajectory shifted back (not measured, so
+    ``det`` stays False there). Tracks are visited in the order of their first measurement, so
+    a leader's own head is already reconstructed when its follower uses it.
+    """
+    from pipeline.following import fit_newell, newell_head
+
+    out = list(tracks)
+    by_lane: dict[str, list[int]] = {}
+    for i, t in enumerate(out):
+        if t.det.size == t.frames.size and t.det.any():
+            by_lane.setdefault(t.scanline_id, []).append(i)
+    for sid, idxs in by_lane.items():
+        ln = lanes[sid]
+        rows_idx = np.arange(ln.length, dtype=np.float64)
+        g = ln.ground_m
+        # positions along the road: metres on the ground when calibrated, else rows
+        ground = g if g is not None and bool(np.all(np.diff(g) > 0)) else None
+        metric = ground is not None
+
+        def to_x(rows: F64, ground: F64 | None = ground, idx: F64 = rows_idx) -> F64:
+            return rows if ground is None else np.interp(rows, idx, ground)
+
+        def to_rows(x: F64, ground: F64 | None = ground, idx: F64 = rows_idx) -> F64:
+            return x if ground is None else np.interp(x, ground, idx)
+
+        moving = FOLLOW_MOVING_M if metric else FOLLOW_MOVING_PX
+        d_step = 0.25 if metric else 0.5
+        idxs.sort(key=lambda i: int(out[i].frames[int(np.argmax(out[i].det))]))
+        for j in idxs:
+            b = out[j]
+            k0 = int(np.argmax(b.det))
+            if b.rows[0] <= ENTRY_ROWS:
+                continue  # measured or extrapolated through the first point already
+            f0 = int(b.frames[k0])
+            xb = to_x(b.rows)
+            x0 = float(xb[k0])
+            lead: tuple[float, int] | None = None
+            for i in idxs:
+                a = out[i]
+                if i == j or a.frames[0] >= f0 or a.frames[-1] < f0:
+                    continue
+                xa = float(to_x(a.rows[f0 - int(a.frames[0]) : f0 - int(a.frames[0]) + 1])[0])
+                if xa > x0 + d_step and (lead is None or xa < lead[0]):
+                    lead = (xa, i)
+            if lead is None:
+                continue
+            a = out[lead[1]]
+            xa_all = to_x(a.rows)
+            win = (b.frames >= f0) & (b.frames < f0 + round(fit_s * fps))
+            speed = np.gradient(xb) if xb.size > 1 else np.zeros_like(xb)
+            sel = b.det & win & (speed > moving)
+            fit = fit_newell(
+                a.frames, xa_all, b.frames[sel], xb[sel], fps,
+                d_max=lead[0] - x0, d_step=d_step,
+            )  # fmt: skip
+            if fit is None:
+                continue
+            # the leader must have been seen where the follower's entry is read off it
+            ia = round(fit.entry - fit.tau) - int(a.frames[0])
+            near = a.det[max(0, ia - round(0.25 * fps)) : ia + round(0.25 * fps) + 1]
+            if not near.any():
+                continue
+            if fit.entry >= f0:
+                continue
+            hf, hx = newell_head(a.frames, xa_all, fit, f0, x0)
+            if hf.size == 0:
+                continue
+            head_rows = np.minimum(to_rows(hx), b.rows[k0])
+            rows = np.concatenate([head_rows, b.rows[k0:]])
+            s, u, v = _on_lane(rows, ln)
+            out[j] = replace(
+                b,
+                frames=np.concatenate([hf, b.frames[k0:]]),
+                rows=rows,
+                s_px=s,
+                u=u,
+                v=v,
+                rear_s_px=np.concatenate([np.full(hf.size, np.nan), b.rear_s_px[k0:]]),
+                det=np.concatenate([np.zeros(hf.size, dtype=bool), b.det[k0:]]),
+            )
+    return out
 
 
 def _cleaned(t: EngineTrack, ln: _Lane, fps: float) -> EngineTrack:
