@@ -849,26 +849,28 @@ def follow_leaders(
         moving = FOLLOW_MOVING_M if metric else FOLLOW_MOVING_PX
         d_step = 0.25 if metric else 0.5
         idxs.sort(key=lambda i: int(out[i].frames[int(np.argmax(out[i].det))]))
+        xs = {i: to_x(out[i].rows) for i in idxs}
+        span = {i: (int(out[i].frames[0]), int(out[i].frames[-1])) for i in idxs}
         for j in idxs:
             b = out[j]
-            k0 = int(np.argmax(b.det))
             if b.rows[0] <= ENTRY_ROWS:
                 continue  # measured or extrapolated through the first point already
+            k0 = int(np.argmax(b.det))
             f0 = int(b.frames[k0])
-            xb = to_x(b.rows)
+            xb = xs[j]
             x0 = float(xb[k0])
             lead: tuple[float, int] | None = None
             for i in idxs:
-                a = out[i]
-                if i == j or a.frames[0] >= f0 or a.frames[-1] < f0:
+                a0, a1 = span[i]
+                if i == j or a0 >= f0 or a1 < f0:
                     continue
-                xa = float(to_x(a.rows[f0 - int(a.frames[0]) : f0 - int(a.frames[0]) + 1])[0])
+                xa = float(xs[i][f0 - a0])
                 if xa > x0 + d_step and (lead is None or xa < lead[0]):
                     lead = (xa, i)
             if lead is None:
                 continue
             a = out[lead[1]]
-            xa_all = to_x(a.rows)
+            xa_all = xs[lead[1]]
             win = (b.frames >= f0) & (b.frames < f0 + round(fit_s * fps))
             speed = np.gradient(xb) if xb.size > 1 else np.zeros_like(xb)
             sel = b.det & win & (speed > moving)
@@ -891,6 +893,8 @@ def follow_leaders(
             head_rows = np.minimum(to_rows(hx), b.rows[k0])
             rows = np.concatenate([head_rows, b.rows[k0:]])
             s, u, v = _on_lane(rows, ln)
+            xs[j] = np.concatenate([hx, xb[k0:]])
+            span[j] = (int(hf[0]), span[j][1])
             out[j] = replace(
                 b,
                 frames=np.concatenate([hf, b.frames[k0:]]),

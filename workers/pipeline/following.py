@@ -119,22 +119,30 @@ def fit_newell(
     res = fol_frames[None, :].astype(np.float64) - t_lead
     valid = np.isfinite(res)
     n_ok = valid.sum(axis=1)
-    best: NewellFit | None = None
-    for i in np.flatnonzero(n_ok >= max(min_samples, 0.6 * fol_frames.size)):
-        r = res[i, valid[i]]
-        tau = float(np.median(r))
-        spread = float(np.median(np.abs(r - tau)))
-        if best is not None and spread >= best.spread:
-            continue
-        if not (tau_range_s[0] * fps <= tau <= tau_range_s[1] * fps):
-            continue
-        if spread > max_spread_s * fps:
-            continue
-        t_d = first_passage(lead_frames, lead_pos, np.asarray([ds[i]]))[0]
-        if not np.isfinite(t_d):
-            continue
-        best = NewellFit(tau=tau, d=float(ds[i]), spread=spread, entry=float(t_d + tau))
-    return best
+    enough = n_ok >= max(min_samples, 0.6 * fol_frames.size)
+    if not enough.any():
+        return None
+    res, ds, n_ok = res[enough], ds[enough], n_ok[enough]
+    tau = _row_medians(res, n_ok)
+    spread = _row_medians(np.abs(res - tau[:, None]), n_ok)
+    ok = (tau >= tau_range_s[0] * fps) & (tau <= tau_range_s[1] * fps)
+    ok &= spread <= max_spread_s * fps
+    t_d = first_passage(lead_frames, lead_pos, ds)
+    ok &= np.isfinite(t_d)
+    if not ok.any():
+        return None
+    i = int(np.flatnonzero(ok)[np.argmin(spread[ok])])
+    return NewellFit(
+        tau=float(tau[i]), d=float(ds[i]), spread=float(spread[i]), entry=float(t_d[i] + tau[i])
+    )
+
+
+def _row_medians(a: F64, n: npt.NDArray[np.intp]) -> F64:
+    """Median of each row's ``n`` finite values (NaNs sort last; faster than nanmedian)."""
+    srt = np.sort(a, axis=1)
+    lo = ((n - 1) // 2)[:, None]
+    hi = (n // 2)[:, None]
+    return 0.5 * (np.take_along_axis(srt, lo, 1)[:, 0] + np.take_along_axis(srt, hi, 1)[:, 0])
 
 
 def newell_head(
