@@ -113,6 +113,9 @@ def main() -> int:
         "ffmpeg_median_s": statistics.median(ff_t),
         "simt_median_s": statistics.median(simt_t),
         "ratio": statistics.median(simt_t) / statistics.median(ff_t),
+        # the spread on a shared machine: each pair's ratio, and the fastest of each side
+        "ratios_per_run": [a / b for a, b in zip(simt_t, ff_t, strict=True)],
+        "ratio_of_minimums": min(simt_t) / min(ff_t),
         "simt_internal_processing_s": summary.get("processing_s"),
         "vehicles": summary.get("vehicle_count"),
     }
@@ -121,6 +124,10 @@ def main() -> int:
         f"({pixels} px) | ffmpeg -f null {res['ffmpeg_median_s']:.2f} s "
         f"({frames / res['ffmpeg_median_s']:.0f} fps) | simt process {res['simt_median_s']:.2f} s "
         f"({frames / res['simt_median_s']:.0f} fps) | ratio **{res['ratio']:.3f}** |"
+    )
+    print(
+        "per run: " + ", ".join(f"{r:.3f}" for r in res["ratios_per_run"])
+        + f"; fastest against fastest: {res['ratio_of_minimums']:.3f}"
     )
     if args.json:
         write_json(args.json, res)
