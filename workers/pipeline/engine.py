@@ -817,13 +817,16 @@ def follow_leaders(
 ) -> list[EngineTrack]:
     """Entries of tracks first measured inside their scanline, from the vehicle they follow.
 
-    A track whose first measured front lies beyond the entry rows (its head is extrapolated or
-    missing) and which has a track of its lane ahead of it at that moment is fitted against
-    that leader with Newell's car-following shift (:mod:`pipeline.following`) on its measured
-    moving samples of the first ``fit_s`` seconds. When the fit is tight, the head before its
-    first measurement is replaced by the leader's trajectory shifted back (not measured, so
-    ``det`` stays False there). Tracks are visited in the order of their first measurement, so
-    a leader's own head is already reconstructed when its follower uses it.
+    A track that starts beyond the entry rows (no entry: neither measured there nor
+    extrapolated through it) and has a track of its lane ahead of it when it is first measured
+    is fitted against that leader with Newell's car-following shift (:mod:`pipeline.following`)
+    on its measured moving samples of the first ``fit_s`` seconds. The fit must be tight, its
+    entry before the first measurement, and the leader measured where the entry is read off
+    it. The head before the first measurement is then the leader's trajectory shifted back
+    (not measured, so ``det`` stays False there). Tracks with an entry are left as they are: a
+    shifted head replacing a straight back-extrapolation was worse on the generated scenes.
+    Tracks are visited in the order of their first measurement, so a leader's own head is
+    already reconstructed when its follower uses it.
     """
     from pipeline.following import fit_newell, newell_head
 
@@ -878,14 +881,12 @@ def follow_leaders(
                 a.frames, xa_all, b.frames[sel], xb[sel], fps,
                 d_max=lead[0] - x0, d_step=d_step,
             )  # fmt: skip
-            if fit is None:
+            if fit is None or fit.entry >= f0:
                 continue
             # the leader must have been seen where the follower's entry is read off it
             ia = round(fit.entry - fit.tau) - int(a.frames[0])
             near = a.det[max(0, ia - round(0.25 * fps)) : ia + round(0.25 * fps) + 1]
             if not near.any():
-                continue
-            if fit.entry >= f0:
                 continue
             hf, hx = newell_head(a.frames, xa_all, fit, f0, x0)
             if hf.size == 0:
