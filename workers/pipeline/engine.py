@@ -30,6 +30,7 @@ import numpy.typing as npt
 
 from pipeline.config import EngineParams
 from pipeline.errors import ParamsError, ScanlineError
+from pipeline.following import fit_newell, newell_head
 from pipeline.invaders import BodyBox, Camera, lane_directions, rays_through_body
 from pipeline.preprocess import (
     RowStats,
@@ -828,8 +829,6 @@ def follow_leaders(
     Tracks are visited in the order of their first measurement, so a leader's own head is
     already reconstructed when its follower uses it.
     """
-    from pipeline.following import fit_newell, newell_head
-
     out = list(tracks)
     by_lane: dict[str, list[int]] = {}
     for i, t in enumerate(out):
