@@ -63,6 +63,34 @@ def event_speeds(scene: Path, events_csv: Path) -> list[tuple[str, str, str]]:
     return out
 
 
+#: what part of its passage a truth vehicle has inside the clip
+PASSAGE_CLASSES = {
+    (True, True): "enters and leaves",
+    (True, False): "still inside at the end",
+    (False, True): "inside from the start",
+    (False, False): "inside all the clip",
+}
+
+
+def event_passages(scene: Path, events_csv: Path) -> list[tuple[str, str, str]]:
+    """(passage class, kind, outcome) of every truth event of one scene.
+
+    The class says whether the vehicle's entry and exit both fall inside the clip; a vehicle
+    still inside at the end has only its entry (it arrived at the last red's queue, say).
+    """
+    with (scene / "truth_events.csv").open(newline="") as fh:
+        te = {
+            (r["scanline_id"], r["vehicle_id"]): (bool(r["entry_time_s"]), bool(r["exit_time_s"]))
+            for r in csv.DictReader(fh)
+        }
+    out = []
+    with events_csv.open(newline="") as fh:
+        for r in csv.DictReader(fh):
+            has = te.get((r["scanline_id"], r["vehicle_id"]), (False, False))
+            out.append((PASSAGE_CLASSES[has], r["kind"], r["outcome"]))
+    return out
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--seeds", type=int, nargs="+", default=list(HELD_OUT))
@@ -84,6 +112,7 @@ def main() -> int:
     pooled = {"truth": 0, "detected": 0, "detected_err": 0, "events": 0, "matched": 0}
     lost: dict[str, int] = {}
     by_speed: Counter[tuple[str, str, str]] = Counter()
+    by_passage: Counter[tuple[str, str, str]] = Counter()
     for seed in args.seeds:
         scene = work / f"seed{seed}"
         t0 = time.perf_counter()
@@ -98,6 +127,7 @@ def main() -> int:
              "--out", str(scene / "eval.json"), "--events", str(scene / "events.csv")])  # fmt: skip
         total = json.loads((scene / "eval.json").read_text())["total"]
         by_speed.update(event_speeds(scene, scene / "events.csv"))
+        by_passage.update(event_passages(scene, scene / "events.csv"))
         per = json.loads((scene / "eval.json").read_text())["scanlines"]
         err = sum(abs(s["detected_count"] - s["truth_count"]) for s in per)
         pooled["truth"] += total["truth_count"]
@@ -138,6 +168,10 @@ def main() -> int:
         "events_by_speed": [
             {"kind": k, "speed": c, "outcome": o, "n": n} for (k, c, o), n in sorted(by_speed.items())
         ],
+        "events_by_passage": [
+            {"passage": c, "kind": k, "outcome": o, "n": n}
+            for (c, k, o), n in sorted(by_passage.items())
+        ],
         "targets": {"count_accuracy": 0.97, "time_accuracy": 0.95},
     }
     print(
@@ -158,6 +192,14 @@ def main() -> int:
                 continue
             causes = ", ".join(f"{o} {n}" for o, n in sorted(cell.items()) if o != "matched")
             print(f"  {kind:5} {cls:>13}: {cell.get('matched', 0)} / {sum(cell.values())} ({causes})")
+    print("truth events by the vehicle's passage in the clip: matched / all (lost by cause)")
+    for cls in PASSAGE_CLASSES.values():
+        for kind in ("entry", "exit"):
+            cell = {o: n for (c, k, o), n in by_passage.items() if c == cls and k == kind}
+            if not cell:
+                continue
+            causes = ", ".join(f"{o} {n}" for o, n in sorted(cell.items()) if o != "matched")
+            print(f"  {cls:>23} {kind:5}: {cell.get('matched', 0)} / {sum(cell.values())} ({causes})")
     if args.json:
         args.json.write_text(json.dumps(summary, indent=2))
     return 0

@@ -425,6 +425,30 @@ def bench_chain(folder: Path) -> None:
             per.append(float(np.median(np.abs(w["speed_mps"][ok] - vt[ok]) / vt[ok] * 100)))
     rows.append(["truth ground-point pixels + 0.5 px noise → georeference_track", len(per),
                  float(np.median(per)), float(np.percentile(per, 90))])
+    # what simt process does with a perfect tracker: the truth's leading image edge along the
+    # scanline (s_px) → FrontModel (nominal vehicle profile) → ground front → speeds
+    from pipeline import georef
+    from pipeline.calibration.model import Calibration
+    from pipeline.scanline import parse_scanlines
+    from pipeline.silhouette import FrontModel
+
+    cam = Calibration.from_json(cal)
+    upm = 1.0 / georef.metres_per_unit(cam.crs)
+    sls = parse_scanlines(json.loads((folder / "scanlines.json").read_text()))
+    models = {sl.id: FrontModel(cam, sl.points, units_per_m=upm) for sl in sls}
+    per_fm: list[float] = []
+    for (_, sl), a in truth.items():
+        fm = models.get(sl)
+        t = a[:, 1]
+        vt = np.hypot(np.gradient(a[:, 5], t), np.gradient(a[:, 6], t))
+        ok = vt > 2.0
+        if fm is None or not fm.valid or ok.sum() < 10:
+            continue
+        w = georef.georeference_points(cam, t, fm.ground_front(a[:, 2]))
+        per_fm.append(float(np.median(np.abs(w["speed_mps"][ok] - vt[ok]) / vt[ok] * 100)))
+    if per_fm:
+        rows.append(["truth leading image edge (s_px) → FrontModel → georeference_points",
+                     len(per_fm), float(np.median(per_fm)), float(np.percentile(per_fm, 90))])
     traj = folder / "out" / "trajectories.csv"
     if traj.is_file():
         det: dict[tuple[str, str], list[tuple[float, float, float]]] = {}

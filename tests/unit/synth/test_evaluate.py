@@ -171,12 +171,14 @@ def test_scanlines_are_separate() -> None:
 
 def _parser() -> argparse.ArgumentParser:
     from simt.commands import evaluate as ev_cmd
+    from simt.commands import process as process_cmd
     from simt.commands import synth as synth_cmd
 
     p = argparse.ArgumentParser()
     sub = p.add_subparsers(dest="command", required=True)
     synth_cmd.register(sub)
     ev_cmd.register(sub)
+    process_cmd.register(sub)
     return p
 
 
@@ -347,3 +349,76 @@ def test_synth_cli_bad_size() -> None:
         )
         == 2
     )
+
+
+def test_picture_stride() -> None:
+    from simt.commands.evaluate import _picture_stride
+
+    assert _picture_stride(2700, 2700) == 1.0
+    assert _picture_stride(20001, 5001) == 4.0  # columns at frames 0, 4, ..., 20000
+    assert _picture_stride(1000, 300) == pytest.approx(1000 / 300)  # not a power of two
+
+
+def test_render_evaluation_marks_truth_and_events() -> None:
+    from pipeline.render import LEGEND_MIN_WIDTH, OUTCOME_COLOURS, render_evaluation
+
+    pic = np.full((50, 200, 3), 90, dtype=np.uint8)
+    frames = np.arange(0.0, 200.0)
+    rows = np.clip(frames * 0.25, 0, 49)
+    out = render_evaluation(
+        pic, 2.0, [(frames, rows)], [("entry", 40.0, "no_track"), ("exit", 300.0, "matched")]
+    )
+    assert out.shape == (50 + 44, LEGEND_MIN_WIDTH, 3)
+    # the truth front (frame f: column f/2, row f/4) is drawn white, the rest is untouched
+    assert (out[24, 48] > 200).all() and (out[5, 48] == 90).all()
+    # the lost entry at frame 40 (column 20) on the first row, the matched exit (column 150)
+    # on the last, each in its outcome's colour; the input is left alone
+    assert tuple(int(c) for c in out[0, 20]) == OUTCOME_COLOURS["no_track"]
+    assert tuple(int(c) for c in out[49, 150]) == OUTCOME_COLOURS["matched"]
+    assert (pic == 90).all()
+
+
+def test_evaluate_cli_pictures(gt: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    import cv2
+
+    from pipeline.render import OUTCOME_COLOURS
+
+    run_dir = tmp_path / "run"
+    argv = ["process", str(gt / "video.mp4"), "--scanlines", str(gt / "scanlines.json")]
+    assert _run([*argv, "--out", str(run_dir), "--quiet"]) == 0
+    pics = tmp_path / "pics"
+    events = tmp_path / "events.csv"
+    traj = str(run_dir / "trajectories.csv")
+    argv = ["evaluate", "--truth", str(gt), "--trajectories", traj]
+    assert _run([*argv, "--pictures", str(pics), "--events", str(events)]) == 0
+    assert "pictures:" in capsys.readouterr().out
+    ids = [s["id"] for s in json.loads((gt / "scanlines.json").read_text())["scanlines"]]
+    fps = json.loads((run_dir / "summary.json").read_text())["fps"]
+    with events.open() as fh:
+        ev_rows = list(csv.DictReader(fh))
+    checked = 0
+    for sid in ids:
+        src = cv2.imread(str(run_dir / "stmaps" / f"{sid}.png"))
+        out = cv2.imread(str(pics / f"{sid}.png"))
+        assert out is not None and out.shape[0] == src.shape[0] + 44
+        # every truth event of the scanline has its marker on the first or last row (unless
+        # another marker of the same row is drawn over it)
+        mine = [r for r in ev_rows if r["scanline_id"] == sid]
+        for r in mine:
+            x = round(float(r["truth_time_s"]) * fps)  # stride 1 on a 6 s clip
+            others = [round(float(o["truth_time_s"]) * fps) for o in mine
+                      if o is not r and o["kind"] == r["kind"]]  # fmt: skip
+            if any(abs(x - o) <= 12 for o in others):
+                continue
+            y = 0 if r["kind"] == "entry" else src.shape[0] - 1
+            px = tuple(int(c) for c in out[y, min(x, src.shape[1] - 1)])
+            assert max(abs(a - b) for a, b in zip(px, OUTCOME_COLOURS[r["outcome"]], strict=True)) <= 2
+            checked += 1
+    assert checked >= 3
+    # without STmap pictures: a clear error, exit 2
+    bare = tmp_path / "bare"
+    assert _run(["process", str(gt / "video.mp4"), "--scanlines", str(gt / "scanlines.json"),
+                 "--out", str(bare), "--quiet", "--no-stmaps"]) == 0  # fmt: skip
+    argv = ["evaluate", "--truth", str(gt), "--trajectories", str(bare / "trajectories.csv")]
+    assert _run([*argv, "--pictures", str(tmp_path / "p2")]) == 2
+    assert "no STmap pictures" in capsys.readouterr().err

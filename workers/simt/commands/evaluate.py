@@ -86,6 +86,15 @@ def register(subparsers: Any) -> None:
         help="write one row per truth event: what became of it (matched, no_track, "
         "track_lacks_event, off_early, off_late) with the times and the track id",
     )
+    p.add_argument(
+        "--pictures",
+        type=Path,
+        default=None,
+        metavar="DIR",
+        help="write DIR/<scanline id>.png: the STmap pictures `simt process` wrote next to "
+        "the trajectories (stmaps/), with the truth fronts and every truth event marked by "
+        "what became of it",
+    )
     p.add_argument("--json", action="store_true", help="print the JSON report instead of the table")
     p.set_defaults(handler=run)
 
@@ -201,6 +210,7 @@ def load_inputs(truth: Path, trajectories: Path) -> dict[str, Any]:
     if t_last <= 0 and truth_tracks:
         t_last = float(max(t.time_s.max() for t in truth_tracks))
     return {
+        "scanlines": scanlines,
         "truth_tracks": truth_tracks,
         "truth_events": events,
         "detected_tracks": det_tracks,
@@ -281,6 +291,88 @@ def write_events(path: Path, events: list[dict[str, Any]]) -> None:
             )
 
 
+def _picture_stride(frames: int, width: int) -> float:
+    """Frames per column of a ``simt process`` STmap picture ``width`` columns wide.
+
+    The pictures keep every ``2**k``-th frame (:class:`pipeline.stmap.PictureAccumulator`);
+    when no power of two gives that width (a picture from elsewhere) the mean spacing is used.
+    """
+    if width <= 0 or frames <= 0:
+        return 1.0
+    for k in range(0, 31):
+        if math.ceil(frames / 2**k) == width:
+            return float(2**k)
+    return frames / width
+
+
+def write_pictures(
+    out_dir: Path, trajectories: Path, inp: dict[str, Any], events: list[dict[str, Any]]
+) -> list[Path]:
+    """``--pictures``: the evaluation drawn over each scanline's STmap picture.
+
+    Raises
+    ------
+    EvaluateInputError
+        No STmap pictures or no summary.json next to the trajectories, or DIR not writable.
+    """
+    import cv2
+
+    from pipeline.render import render_evaluation
+
+    run_dir = trajectories.parent
+    summary_path = run_dir / "summary.json"
+    stmaps = run_dir / "stmaps"
+    if not summary_path.is_file():
+        raise EvaluateInputError(f"--pictures needs {summary_path} (written by `simt process`)")
+    try:
+        summary = json.loads(summary_path.read_text())
+        frames, fps = int(summary["frames"]), float(summary["fps"])
+    except (OSError, ValueError, KeyError, TypeError) as exc:
+        raise EvaluateInputError(f"{summary_path}: no frames/fps ({exc})") from exc
+    scanlines = inp["scanlines"]
+    found = {s.id: stmaps / f"{s.id}.png" for s in scanlines if (stmaps / f"{s.id}.png").is_file()}
+    if not found:
+        raise EvaluateInputError(
+            f"--pictures: no STmap pictures in {stmaps} (run `simt process` without --no-stmaps)"
+        )
+    try:
+        out_dir.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise EvaluateInputError(f"cannot create {out_dir}: {exc}") from exc
+    written: list[Path] = []
+    for sl in scanlines:
+        if sl.id not in found:
+            continue
+        raw = cv2.imread(str(found[sl.id]), cv2.IMREAD_COLOR)
+        if raw is None:
+            raise EvaluateInputError(f"{found[sl.id]} is not a readable picture")
+        img = np.asarray(raw, dtype=np.uint8)
+        stride = _picture_stride(frames, int(img.shape[1]))
+        arc = sl.arclength()
+        idx = np.arange(arc.size, dtype=np.float64)
+        truth = [
+            (t.frame.astype(np.float64), np.interp(t.s_px, arc, idx))
+            for t in inp["truth_tracks"]
+            if t.scanline_id == sl.id
+        ]
+        evs = [
+            (e["kind"], float(e["truth_time_s"]) * fps, str(e["outcome"]))
+            for e in events
+            if e["scanline_id"] == sl.id and e["truth_time_s"] is not None
+        ]
+        n_ok = sum(1 for _, _, o in evs if o == "matched")
+        title = (
+            f"{sl.id}: truth fronts white, detected in colour; {n_ok}/{len(evs)} truth events "
+            "matched (entry: top row, exit: bottom row)"
+        )
+        pic = render_evaluation(img, stride, truth, evs, title)
+        path = out_dir / f"{sl.id}.png"
+        if not cv2.imwrite(str(path), pic):
+            raise EvaluateInputError(f"cannot write {path}")
+        written.append(path)
+    return written
+
+
 def run(args: argparse.Namespace) -> int:
     """Run ``simt evaluate``; returns the exit code."""
     from pipeline.evaluate import evaluate
@@ -313,6 +405,13 @@ def run(args: argparse.Namespace) -> int:
         except OSError as exc:
             print(f"simt evaluate: cannot write {args.events}: {exc}", file=sys.stderr)
             return 2
+    pictures: list[Path] = []
+    if args.pictures is not None:
+        try:
+            pictures = write_pictures(args.pictures, args.trajectories, inp, events)
+        except EvaluateInputError as exc:
+            print(f"simt evaluate: {exc}", file=sys.stderr)
+            return 2
     if args.out is not None:
         try:
             args.out.parent.mkdir(parents=True, exist_ok=True)
@@ -321,4 +420,6 @@ def run(args: argparse.Namespace) -> int:
             print(f"simt evaluate: cannot write {args.out}: {exc}", file=sys.stderr)
             return 2
     print(json.dumps(report, indent=1) if args.json else format_table(report))
+    if pictures and not args.json:
+        print(f"pictures: {len(pictures)} written to {args.pictures}")
     return 0
