@@ -158,6 +158,15 @@ class EngineParams(BaseModel):
         "it follows (Newell's car-following shift, fitted on its first seconds of this length "
         "and accepted when tight; 0: off)",
     )
+    passage_edge_px: float = Field(
+        6.0,
+        ge=0.0,
+        le=1000.0,
+        description="a reported track must come in at the scanline's first point or leave at "
+        "its last (within this many pixels), unless the clip's first or last second cuts it: a "
+        "track that does neither is a fragment (part of a vehicle tracked twice, a track that "
+        "slid off its vehicle). 0: off, for scanlines that vehicles may join or leave midway",
+    )
     confirm_frames: int = Field(5, ge=1, le=100)
     min_track_progress_frac: float = Field(0.25, ge=0.0, le=1.0)
     min_headway_s: float = Field(

@@ -488,6 +488,15 @@ class ScanlineEngine:
         lanes = {ln.sl.id: ln for ln in self._lanes}
         if p.follow_leader_s > 0:
             out = follow_leaders(out, lanes, self.fps, p.follow_leader_s)
+        if p.passage_edge_px > 0:
+            out = [
+                t
+                for t in out
+                if passes_through(
+                    t, float(lanes[t.scanline_id].arclen[-1]), self.frames, self.fps,
+                    p.passage_edge_px,
+                )
+            ]  # fmt: skip
         out = [_cleaned(t, lanes[t.scanline_id], self.fps) for t in out]
         order = {ln.sl.id: i for i, ln in enumerate(self._lanes)}
         out.sort(key=lambda t: (order[t.scanline_id], int(t.frames[0])))
@@ -906,6 +915,34 @@ def follow_leaders(
                 det=np.concatenate([np.zeros(hf.size, dtype=bool), b.det[k0:]]),
             )
     return out
+
+
+def passes_through(
+    t: EngineTrack, length_px: float, n_frames: int, fps: float, edge_px: float
+) -> bool:
+    """Did the track come in at the first point or leave at the last, or is it cut by the clip?
+
+    On a scanline along a lane, a vehicle enters at the first point and leaves at the last.
+    A track that does neither and lies wholly inside the clip (more than a second from its
+    first and last frames) followed no vehicle of its own.
+
+    Parameters
+    ----------
+    t : EngineTrack
+    length_px : float
+        Arclength of the scanline (``s_px`` of its last point).
+    n_frames : int
+        Frames in the clip.
+    fps : float
+    edge_px : float
+        How close to an end point the track must get.
+    """
+    if t.s_px.size == 0:
+        return False
+    if t.s_px[0] <= edge_px or t.exited or t.s_px[-1] >= length_px - edge_px:
+        return True
+    margin = round(fps)
+    return int(t.frames[0]) <= margin or int(t.frames[-1]) >= n_frames - 1 - margin
 
 
 def _cleaned(t: EngineTrack, ln: _Lane, fps: float) -> EngineTrack:
