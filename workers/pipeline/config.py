@@ -200,6 +200,14 @@ class EngineParams(BaseModel):
     inner_leader_v_px: float = Field(
         1.0, ge=0.0, le=100.0, description="the vehicle ahead must move at least this fast"
     )
+    moving_min_spacing_m: float = Field(
+        3.0,
+        ge=0.0,
+        le=20.0,
+        description="with a calibrated camera: driving fronts of one lane closer than this on "
+        "the ground (front to front, less than the shortest car) are one vehicle (0: off; "
+        "motorcycles riding staggered in one lane would be merged)",
+    )
     standing_min_spacing_m: float = Field(
         4.5,
         ge=0.0,

@@ -64,6 +64,7 @@ I64 = npt.NDArray[np.int64]
 U8 = npt.NDArray[np.uint8]
 STILL_PX = 0.15  # px/frame: a front slower than this is waiting
 ENTRY_ROWS = 3.0  # a track starting this close to the first row entered through it
+MOVING_PX = 0.5  # px/frame: a front at least this fast is driving
 
 
 @dataclass
@@ -466,6 +467,10 @@ class ScanlineEngine:
             out = merge_standing_edges(
                 out, self.camera, p.standing_min_spacing_m, max(2, round(self.fps))
             )
+        if self.camera is not None and p.moving_min_spacing_m > 0:
+            out = merge_moving_edges(
+                out, self.camera, p.moving_min_spacing_m, max(2, round(self.fps))
+            )
         if p.dedup_enabled and len(self._lanes) > 1:
             diag = self._diagonal()
             out = deduplicate(
@@ -753,6 +758,59 @@ def merge_inner_edges(
         h = _headway(lead, fol, a, b)
         if h.size >= 10 and float(np.median(h)) < max_headway_frames:
             drop[kf] = True
+    return [t for k, t in enumerate(tracks) if not drop[k]]
+
+
+def merge_moving_edges(
+    tracks: list[EngineTrack], camera: Camera, min_spacing_m: float, min_frames: int,
+    stride: int = 3,
+) -> list[EngineTrack]:  # fmt: skip
+    """Two fronts of one lane that drive together closer than any car is long are one vehicle.
+
+    The moving counterpart of :func:`merge_standing_edges`: over the frames where both fronts
+    move (at least ``min_frames``), their pixels are located on the ground; when the median
+    distance is below ``min_spacing_m`` (front to front, less than the shortest car), the two
+    tracks follow one vehicle (an inner edge of it, its shadow, a second track on its strand).
+    The track with more of the vehicle's events, then more strand evidence, is kept and takes
+    the other's entry or exit when only the other has it (:func:`_absorb`).
+
+    Parameters
+    ----------
+    tracks : list of EngineTrack
+    camera : Camera
+    min_spacing_m : float
+    min_frames : int
+        Frames both must move together.
+    stride : int
+        Moving frames sampled for the ground distance.
+
+    Returns
+    -------
+    list of EngineTrack
+    """
+    from pipeline.georef import metres_per_unit  # pyproj: only when calibrated
+
+    mpu = metres_per_unit(camera.crs)
+    drop = np.zeros(len(tracks), dtype=bool)
+    for i, j, a, b in _overlapping_pairs(tracks, drop):
+        ti, tj = tracks[i], tracks[j]
+        if b - a + 1 < min_frames:
+            continue
+        si = slice(a - int(ti.frames[0]), b - int(ti.frames[0]) + 1)
+        sj = slice(a - int(tj.frames[0]), b - int(tj.frames[0]) + 1)
+        mv = (np.gradient(ti.s_px[si]) >= MOVING_PX) & (np.gradient(tj.s_px[sj]) >= MOVING_PX)
+        if int(mv.sum()) < min_frames:
+            continue
+        k = np.flatnonzero(mv)[::stride]
+        gi = camera.pixel_to_ground(np.stack([ti.u[si][k], ti.v[si][k]], axis=1))
+        gj = camera.pixel_to_ground(np.stack([tj.u[sj][k], tj.v[sj][k]], axis=1))
+        d = np.linalg.norm(gi - gj, axis=1) * mpu
+        d = d[np.isfinite(d)]
+        if d.size < 3 or float(np.median(d)) >= min_spacing_m:
+            continue
+        keep, gone = (i, j) if _events_evidence(ti) >= _events_evidence(tj) else (j, i)
+        drop[gone] = True
+        tracks[keep] = _absorb(tracks[keep], tracks[gone])
     return [t for k, t in enumerate(tracks) if not drop[k]]
 
 

@@ -195,3 +195,24 @@ def test_scanline_above_the_horizon_gets_no_ground_map() -> None:
     assert v_sky > 0
     sky = np.column_stack([np.arange(1300, 1350), np.full(50, v_sky)]).astype(np.int64)
     assert _ground_arclength(flat, sky) is None
+
+
+def test_driving_fronts_closer_than_a_car_are_one_vehicle() -> None:
+    from pipeline.engine import merge_moving_edges
+
+    cam = _camera()
+    y = np.linspace(0.0, 60.0, 120)  # 15 m/s at 30 fps
+    real = _lane_track(cam, y, True, 100.0)
+    # an inner edge of the same car, 1.5 m behind its front, tracked from 1 s in
+    edge = _lane_track(cam, y[30:100] - 1.5, False, 300.0, f0=30)
+    out = merge_moving_edges([real, edge], cam, 3.0, 30)
+    assert len(out) == 1 and out[0].exited and out[0].rows[0] == 0.0  # the complete track wins
+    # a follower 7 m behind is a car of its own; so is one that drives only 20 frames alongside
+    follower = _lane_track(cam, y[30:100] - 7.0, False, 300.0, f0=30)
+    assert len(merge_moving_edges([real, follower], cam, 3.0, 30)) == 2
+    short = _lane_track(cam, y[30:50] - 1.5, False, 300.0, f0=30)
+    assert len(merge_moving_edges([real, short], cam, 3.0, 30)) == 2
+    # waiting fronts are merge_standing_edges' business, not this rule's
+    wait = _lane_track(cam, np.full(90, 20.0), False, 10.0)
+    wait2 = _lane_track(cam, np.full(90, 19.0), False, 10.0)
+    assert len(merge_moving_edges([wait, wait2], cam, 3.0, 30)) == 2
