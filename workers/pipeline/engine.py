@@ -788,30 +788,11 @@ def merge_moving_edges(
     -------
     list of EngineTrack
     """
-    from pipeline.georef import metres_per_unit  # pyproj: only when calibrated
 
-    mpu = metres_per_unit(camera.crs)
-    drop = np.zeros(len(tracks), dtype=bool)
-    for i, j, a, b in _overlapping_pairs(tracks, drop):
-        ti, tj = tracks[i], tracks[j]
-        if b - a + 1 < min_frames:
-            continue
-        si = slice(a - int(ti.frames[0]), b - int(ti.frames[0]) + 1)
-        sj = slice(a - int(tj.frames[0]), b - int(tj.frames[0]) + 1)
-        mv = (np.gradient(ti.s_px[si]) >= MOVING_PX) & (np.gradient(tj.s_px[sj]) >= MOVING_PX)
-        if int(mv.sum()) < min_frames:
-            continue
-        k = np.flatnonzero(mv)[::stride]
-        gi = camera.pixel_to_ground(np.stack([ti.u[si][k], ti.v[si][k]], axis=1))
-        gj = camera.pixel_to_ground(np.stack([tj.u[sj][k], tj.v[sj][k]], axis=1))
-        d = np.linalg.norm(gi - gj, axis=1) * mpu
-        d = d[np.isfinite(d)]
-        if d.size < 3 or float(np.median(d)) >= min_spacing_m:
-            continue
-        keep, gone = (i, j) if _events_evidence(ti) >= _events_evidence(tj) else (j, i)
-        drop[gone] = True
-        tracks[keep] = _absorb(tracks[keep], tracks[gone])
-    return [t for k, t in enumerate(tracks) if not drop[k]]
+    def driving(si: F64, sj: F64) -> npt.NDArray[np.bool_]:
+        return (np.gradient(si) >= MOVING_PX) & (np.gradient(sj) >= MOVING_PX)
+
+    return _merge_close_fronts(tracks, camera, min_spacing_m, min_frames, stride, driving)
 
 
 def merge_standing_edges(
@@ -846,6 +827,31 @@ def merge_standing_edges(
     -------
     list of EngineTrack
     """
+
+    def waiting(si: F64, sj: F64) -> npt.NDArray[np.bool_]:
+        return (np.abs(np.gradient(si)) < STILL_PX) & (np.abs(np.gradient(sj)) < STILL_PX)
+
+    def apart(ti: EngineTrack, tj: EngineTrack) -> bool:
+        # both drove out, one after the other: two vehicles
+        return ti.exited and tj.exited and abs(int(ti.frames[-1]) - int(tj.frames[-1])) > min_frames
+
+    return _merge_close_fronts(
+        tracks, camera, min_spacing_m, min_frames, stride, waiting, apart
+    )
+
+
+def _merge_close_fronts(
+    tracks: list[EngineTrack],
+    camera: Camera,
+    min_spacing_m: float,
+    min_frames: int,
+    stride: int,
+    together: Callable[[F64, F64], npt.NDArray[np.bool_]],
+    apart: Callable[[EngineTrack, EngineTrack], bool] | None = None,
+) -> list[EngineTrack]:
+    """Merge pairs of one lane whose fronts are closer than ``min_spacing_m`` on the ground
+    over at least ``min_frames`` common frames selected by ``together`` (shared by
+    :func:`merge_standing_edges` and :func:`merge_moving_edges`)."""
     from pipeline.georef import metres_per_unit  # pyproj: only when calibrated
 
     mpu = metres_per_unit(camera.crs)
@@ -854,16 +860,14 @@ def merge_standing_edges(
         ti, tj = tracks[i], tracks[j]
         if b - a + 1 < min_frames:
             continue
-        if ti.exited and tj.exited and abs(int(ti.frames[-1]) - int(tj.frames[-1])) > min_frames:
-            continue  # both drove out, one after the other: two vehicles
+        if apart is not None and apart(ti, tj):
+            continue
         si = slice(a - int(ti.frames[0]), b - int(ti.frames[0]) + 1)
         sj = slice(a - int(tj.frames[0]), b - int(tj.frames[0]) + 1)
-        still = (np.abs(np.gradient(ti.s_px[si])) < STILL_PX) & (
-            np.abs(np.gradient(tj.s_px[sj])) < STILL_PX
-        )
-        if int(still.sum()) < min_frames:
+        sel = together(ti.s_px[si], tj.s_px[sj])
+        if int(sel.sum()) < min_frames:
             continue
-        k = np.flatnonzero(still)[::stride]
+        k = np.flatnonzero(sel)[::stride]
         gi = camera.pixel_to_ground(np.stack([ti.u[si][k], ti.v[si][k]], axis=1))
         gj = camera.pixel_to_ground(np.stack([tj.u[sj][k], tj.v[sj][k]], axis=1))
         d = np.linalg.norm(gi - gj, axis=1) * mpu
