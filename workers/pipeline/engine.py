@@ -856,6 +856,14 @@ def _merge_close_fronts(
 
     mpu = metres_per_unit(camera.crs)
     drop = np.zeros(len(tracks), dtype=bool)
+    ground: dict[int, F64] = {}  # track index -> ground point of each front (located once)
+
+    def located(k: int) -> F64:
+        if k not in ground:
+            t = tracks[k]
+            ground[k] = camera.pixel_to_ground(np.stack([t.u, t.v], axis=1))
+        return ground[k]
+
     for i, j, a, b in _overlapping_pairs(tracks, drop):
         ti, tj = tracks[i], tracks[j]
         if b - a + 1 < min_frames:
@@ -868,8 +876,8 @@ def _merge_close_fronts(
         if int(sel.sum()) < min_frames:
             continue
         k = np.flatnonzero(sel)[::stride]
-        gi = camera.pixel_to_ground(np.stack([ti.u[si][k], ti.v[si][k]], axis=1))
-        gj = camera.pixel_to_ground(np.stack([tj.u[sj][k], tj.v[sj][k]], axis=1))
+        gi = located(i)[si][k]
+        gj = located(j)[sj][k]
         d = np.linalg.norm(gi - gj, axis=1) * mpu
         d = d[np.isfinite(d)]
         if d.size < 2 or float(np.median(d)) >= min_spacing_m:
@@ -877,6 +885,7 @@ def _merge_close_fronts(
         keep, gone = (i, j) if _events_evidence(ti) >= _events_evidence(tj) else (j, i)
         drop[gone] = True
         tracks[keep] = _absorb(tracks[keep], tracks[gone])
+        ground.pop(keep, None)
     return [t for k, t in enumerate(tracks) if not drop[k]]
 
 
