@@ -113,7 +113,9 @@ def render_evaluation(
     img = np.ascontiguousarray(picture, dtype=np.uint8).copy()
     h, w = img.shape[:2]
     scale = 1.0 / max(stride, 1e-9)
-    for frames, rows in truth:
+    for frames_all, rows_all in truth:
+        ok = np.isfinite(frames_all) & np.isfinite(rows_all)
+        frames, rows = frames_all[ok], rows_all[ok]
         if len(frames) == 0:
             continue
         pts = np.rint(np.stack([frames * scale, rows], axis=1)).astype(np.int32)
@@ -123,6 +125,8 @@ def render_evaluation(
         cv2.polylines(img, [sel], False, (255, 255, 255), 1, cv2.LINE_AA)
     counts: dict[str, int] = dict.fromkeys(OUTCOME_COLOURS, 0)
     for kind, frame, outcome in events:
+        if not np.isfinite(frame):
+            continue
         colour = OUTCOME_COLOURS.get(outcome, (128, 128, 128))
         counts[outcome] = counts.get(outcome, 0) + 1
         x = round(frame * scale)
