@@ -123,7 +123,11 @@ def test_killed_worker_job_is_retried_to_success_without_duplicates(
     job, seen = wait_job(api_client, job_id, until=finished, timeout=300)
     assert job["state"] == "succeeded", job["error"]
     assert job["attempts"] == worker_killed + 1
-    assert any(s["state"] == "queued" for s in seen)  # it went back to the queue
+    # it went back to the queue: seen queued, or (the fresh worker may take it between two
+    # polls) running again with the reaper's note, which stays until the attempt succeeds
+    assert any(
+        s["state"] == "queued" or "re-queued" in (s.get("error") or "") for s in seen
+    ), seen
     n_tracks, n_points = _db_counts(job_id)
     assert n_tracks == job["track_count"] == reference["track_count"]
     ref_tracks, ref_points = _db_counts(reference["id"])
