@@ -426,28 +426,29 @@ def bench_chain(folder: Path) -> None:
     rows.append(["truth ground-point pixels + 0.5 px noise → georeference_track", len(per),
                  float(np.median(per)), float(np.percentile(per, 90))])
     # what simt process does with a perfect tracker: the truth's leading image edge along the
-    # scanline (s_px) → FrontModel (nominal vehicle profile) → ground front → speeds
-    from pipeline import georef
-    from pipeline.calibration.model import Calibration
+    # scanline (s_px) through the process's own georeferencing (FrontModel → ground front →
+    # smoothed speeds)
+    from jobs.process import TrackResult, _georeference, _parse_calibration
     from pipeline.scanline import parse_scanlines
-    from pipeline.silhouette import FrontModel
 
-    cam = Calibration.from_json(cal)
-    upm = 1.0 / georef.metres_per_unit(cam.crs)
     sls = parse_scanlines(json.loads((folder / "scanlines.json").read_text()))
-    models = {sl.id: FrontModel(cam, sl.points, units_per_m=upm) for sl in sls}
+    perfect = [
+        TrackResult(track_id=vid, scanline_id=sl, frame=a[:, 0].astype(np.int64),
+                    time_s=a[:, 1], s_px=a[:, 2], u=a[:, 3], v=a[:, 4])
+        for (vid, sl), a in truth.items()
+    ]  # fmt: skip
+    _georeference(perfect, _parse_calibration(cal), sls)
     per_fm: list[float] = []
-    for (_, sl), a in truth.items():
-        fm = models.get(sl)
+    for tr, a in zip(perfect, truth.values(), strict=True):
         t = a[:, 1]
         vt = np.hypot(np.gradient(a[:, 5], t), np.gradient(a[:, 6], t))
         ok = vt > 2.0
-        if fm is None or not fm.valid or ok.sum() < 10:
+        if tr.world is None or ok.sum() < 10:
             continue
-        w = georef.georeference_points(cam, t, fm.ground_front(a[:, 2]))
-        per_fm.append(float(np.median(np.abs(w["speed_mps"][ok] - vt[ok]) / vt[ok] * 100)))
+        sp = tr.world["speed_mps"]
+        per_fm.append(float(np.median(np.abs(sp[ok] - vt[ok]) / vt[ok] * 100)))
     if per_fm:
-        rows.append(["truth leading image edge (s_px) → FrontModel → georeference_points",
+        rows.append(["truth leading image edge (s_px) → simt process georeferencing (FrontModel)",
                      len(per_fm), float(np.median(per_fm)), float(np.percentile(per_fm, 90))])
     traj = folder / "out" / "trajectories.csv"
     if traj.is_file():

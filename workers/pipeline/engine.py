@@ -767,26 +767,13 @@ def merge_moving_edges(
 ) -> list[EngineTrack]:  # fmt: skip
     """Two fronts of one lane that drive together closer than any car is long are one vehicle.
 
-    The moving counterpart of :func:`merge_standing_edges`: over the frames where both fronts
-    move (at least ``min_frames``), their pixels are located on the ground; when the median
-    distance is below ``min_spacing_m`` (front to front, less than the shortest car), the two
-    tracks follow one vehicle (an inner edge of it, its shadow, a second track on its strand).
-    The track with more of the vehicle's events, then more strand evidence, is kept and takes
-    the other's entry or exit when only the other has it (:func:`_absorb`).
-
-    Parameters
-    ----------
-    tracks : list of EngineTrack
-    camera : Camera
-    min_spacing_m : float
-    min_frames : int
-        Frames both must move together.
-    stride : int
-        Moving frames sampled for the ground distance.
-
-    Returns
-    -------
-    list of EngineTrack
+    The moving counterpart of :func:`merge_standing_edges`, with the same parameters: over the
+    frames where both fronts move (at least ``min_frames``), their pixels are located on the
+    ground; when the median distance is below ``min_spacing_m`` (front to front, less than the
+    shortest car), the two tracks follow one vehicle (an inner edge of it, its shadow, a second
+    track on its strand). The track with more of the vehicle's events, then more strand
+    evidence, is kept and takes the other's entry or exit when only the other has it
+    (:func:`_absorb`).
     """
 
     def driving(si: F64, sj: F64) -> npt.NDArray[np.bool_]:

@@ -21,6 +21,16 @@ def track_colour(k: int) -> tuple[int, int, int]:
     return int(b), int(g), int(r)
 
 
+def _polyline(
+    frames: npt.NDArray[np.float64], rows: npt.NDArray[np.float64], scale: float
+) -> npt.NDArray[np.int32]:
+    """Picture points ``(column, row)`` of a front, one per picture column (and the last), so
+    the polyline stays small however many frames a column holds."""
+    pts = np.rint(np.stack([frames * scale, rows], axis=1)).astype(np.int32)
+    _, first = np.unique(pts[:, 0], return_index=True)
+    return pts[np.sort(np.concatenate([first, [len(pts) - 1]]))]
+
+
 def render_stmap(
     grey: U8,
     stride: int,
@@ -52,12 +62,7 @@ def render_stmap(
     scale = 1.0 / max(1, stride)
     for k, t in enumerate(tracks):
         col = track_colour(k)
-        x = t.frames.astype(np.float64) * scale
-        pts = np.stack([x, t.rows], axis=1)
-        pts = np.rint(pts).astype(np.int32)
-        # keep one point per picture column to bound the polyline size
-        _, first = np.unique(pts[:, 0], return_index=True)
-        sel = pts[np.sort(np.concatenate([first, [len(pts) - 1]]))]
+        sel = _polyline(t.frames.astype(np.float64), t.rows, scale)
         cv2.polylines(img, [sel.reshape(-1, 1, 2)], False, col, thickness, cv2.LINE_AA)
         cv2.circle(img, (int(sel[0, 0]), int(sel[0, 1])), thickness + 1, col, -1)
     return img
@@ -118,9 +123,7 @@ def render_evaluation(
         frames, rows = frames_all[ok], rows_all[ok]
         if len(frames) == 0:
             continue
-        pts = np.rint(np.stack([frames * scale, rows], axis=1)).astype(np.int32)
-        _, first = np.unique(pts[:, 0], return_index=True)
-        sel = pts[np.sort(np.concatenate([first, [len(pts) - 1]]))].reshape(-1, 1, 2)
+        sel = _polyline(frames, rows, scale).reshape(-1, 1, 2)
         cv2.polylines(img, [sel], False, (0, 0, 0), 3, cv2.LINE_AA)
         cv2.polylines(img, [sel], False, (255, 255, 255), 1, cv2.LINE_AA)
     counts: dict[str, int] = dict.fromkeys(OUTCOME_COLOURS, 0)
