@@ -201,7 +201,7 @@ class ScanlineEngine:
                     pix=pix,
                     stats=RowStats(length),
                     tracker=Tracker(length, fps, p),
-                    picture=PictureAccumulator(length, p.stmap_max_cols),
+                    picture=PictureAccumulator(length, p.stmap_max_cols, expected_frames),
                     cstats=RowStats(length) if p.chroma else None,
                 )
             )

@@ -171,21 +171,37 @@ class PictureAccumulator:
     Columns are kept every ``stride`` frames; when ``max_cols`` is reached every second
     column is dropped and the stride doubles, so memory is ``L * max_cols`` bytes at most.
 
+    The buffer starts ``expected_cols`` wide and doubles when it fills (up to ``max_cols``):
+    a short clip does not pay for a buffer sized for the longest one (on a virtual machine the
+    first write to each page of a 10 MB buffer costs tens of milliseconds per scanline).
+
     Parameters
     ----------
     length : int
         Rows ``L``.
     max_cols : int
         Width cap.
+    expected_cols : int, optional
+        Initial width (e.g. the clip's frame count when known); default 1024.
     """
 
-    def __init__(self, length: int, max_cols: int) -> None:
+    def __init__(self, length: int, max_cols: int, expected_cols: int | None = None) -> None:
         self.length = int(length)
         self.max_cols = int(max(2, max_cols))
-        self._img = np.zeros((self.length, self.max_cols), dtype=np.uint8)
+        cap = 1024 if not expected_cols or expected_cols < 1 else int(expected_cols)
+        self._img = np.zeros((self.length, min(self.max_cols, max(2, cap))), dtype=np.uint8)
         self._n = 0
         self.stride = 1
         self.frames = 0
+
+    def _reserve(self, cols: int) -> None:
+        """Make room for ``cols`` columns (``cols <= max_cols``)."""
+        cap = self._img.shape[1]
+        if cols <= cap:
+            return
+        grown = np.empty((self.length, min(self.max_cols, max(cols, 2 * cap))), dtype=np.uint8)
+        grown[:, : self._n] = self._img[:, : self._n]
+        self._img = grown
 
     def add(self, cols: U8, frame0: int) -> None:
         """Add core columns.
@@ -211,6 +227,7 @@ class PictureAccumulator:
                 self.stride *= 2
                 continue
             k = min(len(range(j, n, self.stride)), self.max_cols - self._n)
+            self._reserve(self._n + k)
             stop = j + (k - 1) * self.stride + 1
             self._img[:, self._n : self._n + k] = cols[:, j : stop : self.stride]
             self._n += k

@@ -56,3 +56,19 @@ def test_picture_accumulator_caps_width_and_strides() -> None:
     # column j is frame j * stride
     np.testing.assert_array_equal(img[0], (np.arange(img.shape[1]) * acc.stride) % 256)
     assert (img.shape[1] - 1) * acc.stride <= total - 1 < (img.shape[1] + 1) * acc.stride
+
+
+def test_picture_accumulator_grows_from_its_expected_width() -> None:
+    # a buffer started too narrow (a wrong frame-count estimate) grows and gives the same
+    # picture as one sized for the cap from the start
+    rng = np.random.default_rng(3)
+    blocks = [rng.integers(0, 256, (5, int(n)), dtype=np.uint8) for n in rng.integers(1, 40, 30)]
+    small, large = PictureAccumulator(5, 300, expected_cols=7), PictureAccumulator(5, 300, 300)
+    total = 0
+    for b in blocks:
+        small.add(b, total)
+        large.add(b, total)
+        total += b.shape[1]
+    assert small.stride == large.stride
+    np.testing.assert_array_equal(small.image(), large.image())
+    assert small.image().shape[1] == min(300, total) or small.stride > 1
