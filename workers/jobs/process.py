@@ -95,7 +95,7 @@ def vehicle_counts(result: ProcessResult, scanlines: list[Scanline]) -> dict[str
 
 
 def process_video(
-    path: Path,
+    path: Path | VideoReader,
     scanlines: list[Scanline],
     *,
     calibration: dict[str, Any] | None = None,
@@ -108,8 +108,10 @@ def process_video(
 
     Parameters
     ----------
-    path : Path
-        Video file (anything FFmpeg decodes).
+    path : Path or VideoReader
+        Video file (anything FFmpeg decodes), or a reader of it opened and not yet read (a
+        caller that checked the frame size first need not open the file twice); it is closed
+        when done.
     scanlines : list of Scanline
         Full-frame pixel coordinates; validated against the frame size.
     calibration : dict, optional
@@ -150,7 +152,9 @@ def process_video(
         if progress is not None:
             progress(float(min(max(frac, 0.0), 1.0)), stage)
 
-    with VideoReader(path) as reader:
+    if isinstance(path, VideoReader) and path.frames_read:
+        raise ValueError("process_video needs a reader that has not been read from")
+    with path if isinstance(path, VideoReader) else VideoReader(path) as reader:
         fps = reader.fps
         engine = ScanlineEngine(
             scanlines,
