@@ -1,27 +1,69 @@
 """Tunable parameters of the scanline trajectory engine.
 
-:class:`EngineParams` is a pydantic model with bounds on every field, so that values coming
-from the API or a JSON file are validated before any processing starts. This module must stay
-importable without OpenCV (the API imports it).
+:class:`EngineParams` is a frozen dataclass with bounds on every field, checked when it is
+made, so that values coming from the API or a JSON file are validated before any processing
+starts. It is plain Python (no pydantic: ``simt process`` starts 80 ms sooner without it) and
+must stay importable without OpenCV.
 """
 
 from __future__ import annotations
 
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+import math
+from dataclasses import dataclass, field, fields
+from typing import Any
+
+from pipeline.errors import ParamsError
+
+_TYPES: dict[str, type] = {"float": float, "int": int, "bool": bool}
 
 
-class EngineParams(BaseModel):
+def _f(
+    default: Any,
+    *,
+    ge: float | None = None,
+    gt: float | None = None,
+    le: float | None = None,
+    lt: float | None = None,
+    description: str = "",
+) -> Any:
+    """A bounded field: ``ge``/``gt`` and ``le``/``lt`` are inclusive/exclusive bounds."""
+    return field(
+        default=default,
+        metadata={"ge": ge, "gt": gt, "le": le, "lt": lt, "description": description},
+    )
+
+
+def _checked(name: str, kind: str, value: Any) -> Any:
+    """``value`` as the field's type, or a ParamsError (ints are numbers, bools are not)."""
+    want = _TYPES[kind]
+    if want is bool:
+        if isinstance(value, bool):
+            return value
+        raise ParamsError(f"{name}: expected true or false, got {value!r}")
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise ParamsError(f"{name}: expected a number, got {value!r}")
+    if not math.isfinite(value):
+        raise ParamsError(f"{name}: expected a finite number, got {value!r}")
+    if want is int:
+        if isinstance(value, float) and not value.is_integer():
+            raise ParamsError(f"{name}: expected a whole number, got {value!r}")
+        return int(value)
+    return float(value)
+
+
+@dataclass(frozen=True, kw_only=True)
+class EngineParams:
     """Parameters of STmap generation, preprocessing, strand detection and tracking.
 
     Times are given in seconds and converted to frames with the video's frame rate; pixel
-    quantities are STmap rows (one row = one scanline pixel).
+    quantities are STmap rows (one row = one scanline pixel). Out-of-bounds, mistyped or
+    inconsistent values raise :class:`~pipeline.errors.ParamsError` (a ``ValueError``);
+    :meth:`from_dict` also rejects unknown names.
     """
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
-
     # --- time windows -------------------------------------------------------------------
-    window_s: float = Field(120.0, ge=5.0, le=600.0, description="core length of a time window")
-    window_splits: int = Field(
+    window_s: float = _f(120.0, ge=5.0, le=600.0, description="core length of a time window")
+    window_splits: int = _f(
         1,
         ge=1,
         le=20,
@@ -29,34 +71,34 @@ class EngineParams(BaseModel):
         "ones are analysed while decoding (faster on short clips, but each window boundary costs "
         "accuracy: 3 windows on 90 s scenes lost 6 points of time accuracy)",
     )
-    min_window_s: float = Field(10.0, ge=2.0, le=600.0, description="... each at least this long")
+    min_window_s: float = _f(10.0, ge=2.0, le=600.0, description="... each at least this long")
 
     # --- Algorithm 1: static noise ------------------------------------------------------
-    canny_low: int = Field(40, ge=1, le=500)
-    canny_high: int = Field(110, ge=1, le=1000)
-    noise_threshold: float = Field(
+    canny_low: int = _f(40, ge=1, le=500)
+    canny_high: int = _f(110, ge=1, le=1000)
+    noise_threshold: float = _f(
         0.75, gt=0.0, le=1.0, description="row edge density above which a row is static noise"
     )
-    noise_horizon_s: float = Field(
+    noise_horizon_s: float = _f(
         120.0,
         ge=0.0,
         le=3600.0,
         description="edge density is divided by at least this many seconds, so that a vehicle "
         "stopped for a shorter time can never be judged static",
     )
-    noise_knn: int = Field(2, ge=1, le=16, description="non-noise neighbour rows averaged")
-    noise_max_gap_rows: int = Field(
+    noise_knn: int = _f(2, ge=1, le=16, description="non-noise neighbour rows averaged")
+    noise_max_gap_rows: int = _f(
         12, ge=1, le=10000, description="wider static blocks are not replaced"
     )
-    noise_memory_s: float = Field(600.0, ge=10.0, le=36000.0, description="decay of row statistics")
+    noise_memory_s: float = _f(600.0, ge=10.0, le=36000.0, description="decay of row statistics")
 
-    occluder_fill: bool = Field(
+    occluder_fill: bool = _f(
         True,
         description="fill thin blocks of motionless rows inside moving traffic (a pole or mast "
         "arm hiding the road) from the rows around them",
     )
-    occluder_max_rows: int = Field(24, ge=1, le=200, description="widest blind spot filled")
-    occluder_max_frac: float = Field(
+    occluder_max_rows: int = _f(24, ge=1, le=200, description="widest blind spot filled")
+    occluder_max_frac: float = _f(
         0.05,
         ge=0.0,
         le=0.5,
@@ -65,92 +107,92 @@ class EngineParams(BaseModel):
 
     # --- Algorithm 2: shadows -----------------------------------------------------------
     shadow_enabled: bool = True
-    shadow_mean: float = Field(
+    shadow_mean: float = _f(
         255.0, ge=0.0, le=255.0, description="absolute cap of a shadow's 3x3 mean grey level"
     )
-    shadow_mean_ratio: float = Field(
+    shadow_mean_ratio: float = _f(
         0.75, gt=0.0, le=1.0, description="shadow mean must also be below ratio * row background"
     )
-    shadow_floor_ratio: float = Field(
+    shadow_floor_ratio: float = _f(
         0.45,
         ge=0.0,
         lt=1.0,
         description="a cast shadow keeps about half of the pavement's light or more; uniform "
         "areas darker than this ratio of the row background are dark vehicles",
     )
-    shadow_variance: float = Field(12.0, ge=0.0, le=10000.0)
-    shadow_max_strand_frac: float = Field(
+    shadow_variance: float = _f(12.0, ge=0.0, le=10000.0)
+    shadow_max_strand_frac: float = _f(
         0.5, ge=0.0, le=1.0, description="a strand with more shadow pixels is a dark vehicle"
     )
 
     # --- Algorithm 3: histogram background ------------------------------------------------
-    bg_memory_s: float = Field(300.0, ge=5.0, le=36000.0, description="decay of row histograms")
-    bg_valley_frac: float = Field(0.08, gt=0.0, lt=1.0)
-    bg_min_halfwidth: int = Field(10, ge=1, le=128)
-    bg_max_halfwidth: int = Field(40, ge=1, le=255)
-    bg_spatial_vote: bool = Field(
+    bg_memory_s: float = _f(300.0, ge=5.0, le=36000.0, description="decay of row histograms")
+    bg_valley_frac: float = _f(0.08, gt=0.0, lt=1.0)
+    bg_min_halfwidth: int = _f(10, ge=1, le=128)
+    bg_max_halfwidth: int = _f(40, ge=1, le=255)
+    bg_spatial_vote: bool = _f(
         False, description="prefer the row mode shared by neighbouring rows (long queues)"
     )
-    bg_segment_cap_s: float = Field(
+    bg_segment_cap_s: float = _f(
         2.0,
         ge=0.0,
         le=600.0,
         description="a constant stretch of a row counts at most this long in its histogram "
         "(a waiting queue is one stretch); 0 disables",
     )
-    bg_segment_jump: int = Field(12, ge=1, le=255, description="grey jump that cuts a stretch")
+    bg_segment_jump: int = _f(12, ge=1, le=255, description="grey jump that cuts a stretch")
     illumination_correction: bool = True
 
     # --- chroma cue (ours) ----------------------------------------------------------------
-    chroma: bool = Field(
+    chroma: bool = _f(
         True,
         description="also sample the chroma planes: a blue, red or green car can have the "
         "luma of the pavement, never its chroma (|U-128|+|V-128| gets its own row "
         "background and time differencing, OR-ed into the colour and motion features)",
     )
-    chroma_min_halfwidth: int = Field(6, ge=1, le=128)
-    chroma_max_halfwidth: int = Field(30, ge=1, le=255)
-    chroma_diff_threshold: int = Field(10, ge=1, le=255)
+    chroma_min_halfwidth: int = _f(6, ge=1, le=128)
+    chroma_max_halfwidth: int = _f(30, ge=1, le=255)
+    chroma_diff_threshold: int = _f(10, ge=1, le=255)
 
     # --- equation (2): time differencing ------------------------------------------------
-    diff_dt: int = Field(2, ge=1, le=30)
-    diff_threshold: int = Field(10, ge=1, le=255)
+    diff_dt: int = _f(2, ge=1, le=30)
+    diff_threshold: int = _f(10, ge=1, le=255)
 
     # --- fusion and strand cleaning -----------------------------------------------------
-    close_rows: int = Field(9, ge=1, le=101, description="vertical closing of strands (rows)")
-    min_blob_area: int = Field(60, ge=0, le=100000)
-    crossing_max_s: float = Field(4.0, ge=0.0, le=30.0)
-    crossing_max_progress_px: float = Field(12.0, ge=0.0, le=1000.0)
-    crossing_max_rows_frac: float = Field(0.5, gt=0.0, le=1.0)
+    close_rows: int = _f(9, ge=1, le=101, description="vertical closing of strands (rows)")
+    min_blob_area: int = _f(60, ge=0, le=100000)
+    crossing_max_s: float = _f(4.0, ge=0.0, le=30.0)
+    crossing_max_progress_px: float = _f(12.0, ge=0.0, le=1000.0)
+    crossing_max_rows_frac: float = _f(0.5, gt=0.0, le=1.0)
 
     # --- tracking -----------------------------------------------------------------------
-    min_vehicle_px: int = Field(6, ge=1, le=500)
-    vmax_px_per_frame: float = Field(80.0, gt=0.0, le=500.0)
-    gate_back_px: float = Field(8.0, ge=0.0, le=200.0)
-    gate_fwd_px: float = Field(16.0, ge=0.0, le=200.0)
-    track_beta: float = Field(0.15, gt=0.0, le=1.0, description="velocity gain of the tracker")
-    max_decel_frac: float = Field(
+    min_vehicle_px: int = _f(6, ge=1, le=500)
+    vmax_px_per_frame: float = _f(80.0, gt=0.0, le=500.0)
+    gate_back_px: float = _f(8.0, ge=0.0, le=200.0)
+    gate_fwd_px: float = _f(16.0, ge=0.0, le=200.0)
+    track_beta: float = _f(0.15, gt=0.0, le=1.0, description="velocity gain of the tracker")
+    max_decel_frac: float = _f(
         0.15,
         gt=0.0,
         le=1.0,
         description="largest drop of a tracked speed per frame, as a fraction of the speed "
         "(braking at a few m/s^2; 1 = no limit)",
     )
-    max_gap_s: float = Field(1.0, ge=0.0, le=30.0, description="occlusion bridged while moving")
-    max_stop_s: float = Field(240.0, ge=0.0, le=3600.0, description="stop bridged when halted")
-    max_unseen_stop_s: float = Field(
+    max_gap_s: float = _f(1.0, ge=0.0, le=30.0, description="occlusion bridged while moving")
+    max_stop_s: float = _f(240.0, ge=0.0, le=3600.0, description="stop bridged when halted")
+    max_unseen_stop_s: float = _f(
         10.0, ge=0.0, le=3600.0, description="a halted track without any strand under it ends"
     )
-    birth_zone_frac: float = Field(0.35, gt=0.0, le=1.0)
-    start_birth_s: float = Field(1.0, ge=0.0, le=60.0)
-    entry_trace_s: float = Field(
+    birth_zone_frac: float = _f(0.35, gt=0.0, le=1.0)
+    start_birth_s: float = _f(1.0, ge=0.0, le=60.0)
+    entry_trace_s: float = _f(
         3.0,
         ge=0.0,
         le=30.0,
         description="a new track's front is traced back through the first rows for up to this "
         "long, to where its strand came in (0: off)",
     )
-    follow_leader_s: float = Field(
+    follow_leader_s: float = _f(
         4.0,
         ge=0.0,
         le=10.0,
@@ -158,7 +200,7 @@ class EngineParams(BaseModel):
         "it follows (Newell's car-following shift, fitted on its first seconds of this length "
         "and accepted when tight; 0: off)",
     )
-    passage_edge_px: float = Field(
+    passage_edge_px: float = _f(
         6.0,
         ge=0.0,
         le=1000.0,
@@ -167,40 +209,40 @@ class EngineParams(BaseModel):
         "track that does neither is a fragment (part of a vehicle tracked twice, a track that "
         "slid off its vehicle). 0: off, for scanlines that vehicles may join or leave midway",
     )
-    confirm_frames: int = Field(5, ge=1, le=100)
-    min_track_progress_frac: float = Field(0.25, ge=0.0, le=1.0)
-    min_headway_s: float = Field(
+    confirm_frames: int = _f(5, ge=1, le=100)
+    min_track_progress_frac: float = _f(0.25, ge=0.0, le=1.0)
+    min_headway_s: float = _f(
         1.0,
         ge=0.0,
         le=5.0,
         description="a track following another one of its scanline by less than this time "
         "headway is an inner edge of that vehicle (0 disables)",
     )
-    inner_own_frac: float = Field(
+    inner_own_frac: float = _f(
         0.7,
         ge=0.0,
         le=1.0,
         description="...and it was measured outside the leader's strand in less than this "
         "fraction of its moving frames",
     )
-    min_own_frac: float = Field(
+    min_own_frac: float = _f(
         0.0,
         ge=0.0,
         le=1.0,
         description="a moving track must be measured outside its leader's strand at least "
         "this often (else it is an inner edge of the leader)",
     )
-    exit_margin_px: float = Field(3.0, ge=0.0, le=100.0)
-    inner_births: bool = Field(
+    exit_margin_px: float = _f(3.0, ge=0.0, le=100.0)
+    inner_births: bool = _f(
         True,
         description="with a calibrated camera: a front hidden in the moving strand of the "
         "vehicle ahead starts a track when no track is within inner_spacing_m",
     )
-    inner_spacing_m: float = Field(14.0, gt=0.0, le=100.0)
-    inner_leader_v_px: float = Field(
+    inner_spacing_m: float = _f(14.0, gt=0.0, le=100.0)
+    inner_leader_v_px: float = _f(
         1.0, ge=0.0, le=100.0, description="the vehicle ahead must move at least this fast"
     )
-    moving_min_spacing_m: float = Field(
+    moving_min_spacing_m: float = _f(
         3.0,
         ge=0.0,
         le=20.0,
@@ -208,19 +250,19 @@ class EngineParams(BaseModel):
         "the ground (front to front, less than the shortest car) are one vehicle (0: off; "
         "motorcycles riding staggered in one lane would be merged)",
     )
-    standing_min_spacing_m: float = Field(
+    standing_min_spacing_m: float = _f(
         4.5,
         ge=0.0,
         le=20.0,
         description="with a calibrated camera: waiting fronts of one lane closer than this on "
         "the ground are one vehicle (0: off)",
     )
-    late_births: bool = Field(
+    late_births: bool = _f(
         True,
         description="a moving strand nobody claims may start a track beyond the birth zone "
         "(its front was lost in clutter near the entry)",
     )
-    edge_fronts: bool = Field(
+    edge_fronts: bool = _f(
         True,
         description="Canny edges inside a strand are candidate fronts of a vehicle hidden in "
         "the strand of the one ahead (touching strands in dense platoons)",
@@ -228,20 +270,20 @@ class EngineParams(BaseModel):
 
     # --- adjacent-lane de-duplication ---------------------------------------------------
     dedup_enabled: bool = True
-    dedup_along_frac: float = Field(
+    dedup_along_frac: float = _f(
         0.04, gt=0.0, le=0.5, description="along-lane offset of locked fronts, of the diagonal"
     )
-    dedup_lateral_frac: float = Field(
+    dedup_lateral_frac: float = _f(
         0.08, gt=0.0, le=0.5, description="max gap between the two scanlines, of the diagonal"
     )
-    dedup_rigid_frac: float = Field(
+    dedup_rigid_frac: float = _f(
         0.015,
         gt=0.0,
         le=0.5,
         description="max standard deviation of the image offset between the locked fronts of "
         "an invader and its vehicle (one rigid body), of the diagonal",
     )
-    dedup_body_frac: float = Field(
+    dedup_body_frac: float = _f(
         0.7,
         gt=0.0,
         le=1.0,
@@ -249,21 +291,49 @@ class EngineParams(BaseModel):
         "vehicle when its front pixel looks through that vehicle's body box in at least this "
         "fraction of the moving frames (replaces the rigid-offset test)",
     )
-    dedup_body_length_m: float = Field(10.0, gt=0.0, le=30.0)
-    dedup_body_width_m: float = Field(2.2, gt=0.0, le=5.0)
-    dedup_body_height_m: float = Field(3.8, gt=0.0, le=6.0)
-    dedup_overlap: float = Field(0.8, gt=0.0, le=1.0)
-    dedup_strength_ratio: float = Field(1.0, gt=0.0, le=1.0)
+    dedup_body_length_m: float = _f(10.0, gt=0.0, le=30.0)
+    dedup_body_width_m: float = _f(2.2, gt=0.0, le=5.0)
+    dedup_body_height_m: float = _f(3.8, gt=0.0, le=6.0)
+    dedup_overlap: float = _f(0.8, gt=0.0, le=1.0)
+    dedup_strength_ratio: float = _f(1.0, gt=0.0, le=1.0)
 
     # --- outputs ------------------------------------------------------------------------
-    stmap_max_cols: int = Field(8000, ge=100, le=100000, description="width cap of STmap PNGs")
+    stmap_max_cols: int = _f(8000, ge=100, le=100000, description="width cap of STmap PNGs")
 
-    @model_validator(mode="after")
-    def _check(self) -> EngineParams:
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            value = _checked(f.name, str(f.type), getattr(self, f.name))
+            m = f.metadata
+            bad = (
+                (m.get("ge") is not None and value < m["ge"], f">= {m.get('ge')}"),
+                (m.get("gt") is not None and value <= m["gt"], f"> {m.get('gt')}"),
+                (m.get("le") is not None and value > m["le"], f"<= {m.get('le')}"),
+                (m.get("lt") is not None and value >= m["lt"], f"< {m.get('lt')}"),
+            )
+            for failed, bound in bad:
+                if failed:
+                    raise ParamsError(f"{f.name} must be {bound}, got {value!r}")
+            object.__setattr__(self, f.name, value)
         if self.canny_low >= self.canny_high:
-            raise ValueError("canny_low must be smaller than canny_high")
+            raise ParamsError("canny_low must be smaller than canny_high")
         if self.bg_min_halfwidth > self.bg_max_halfwidth:
-            raise ValueError("bg_min_halfwidth must not exceed bg_max_halfwidth")
+            raise ParamsError("bg_min_halfwidth must not exceed bg_max_halfwidth")
         if self.chroma_min_halfwidth > self.chroma_max_halfwidth:
-            raise ValueError("chroma_min_halfwidth must not exceed chroma_max_halfwidth")
-        return self
+            raise ParamsError("chroma_min_halfwidth must not exceed chroma_max_halfwidth")
+
+    @classmethod
+    def from_dict(cls, values: Any) -> EngineParams:
+        """Parameters from a JSON object of overrides (unknown names are an error)."""
+        if not isinstance(values, dict):
+            raise ParamsError(
+                f"engine parameters must be a JSON object, got {type(values).__name__}"
+            )
+        known = {f.name for f in fields(cls)}
+        unknown = sorted(set(values) - known)
+        if unknown:
+            raise ParamsError(f"unknown engine parameter(s): {', '.join(map(str, unknown))}")
+        return cls(**values)
+
+    def as_dict(self) -> dict[str, Any]:
+        """All parameters by name."""
+        return {f.name: getattr(self, f.name) for f in fields(self)}

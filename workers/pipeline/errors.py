@@ -23,5 +23,5 @@ class CalibrationError(SimtError):
     """A camera calibration is missing fields or is inconsistent."""
 
 
-class ParamsError(SimtError):
-    """Engine parameters are out of bounds or inconsistent."""
+class ParamsError(SimtError, ValueError):
+    """Engine parameters are out of bounds, mistyped or inconsistent."""

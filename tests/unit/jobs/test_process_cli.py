@@ -136,7 +136,9 @@ def test_cli_writes_outputs(clip: tuple[Path, Path], tmp_path: Path) -> None:
     assert (out / "stmaps" / "EB.png").stat().st_size > 100
 
 
-@pytest.mark.parametrize("case", ["missing", "garbage", "bad_scanlines", "outside"])
+@pytest.mark.parametrize(
+    "case", ["missing", "garbage", "bad_scanlines", "outside", "unknown_param", "param_bounds"]
+)
 def test_cli_bad_input_exit_code(
     case: str, clip: tuple[Path, Path], tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
@@ -149,13 +151,20 @@ def test_cli_bad_input_exit_code(
     elif case == "bad_scanlines":
         sl = tmp_path / "s.json"
         sl.write_text("{not json")
-    else:
+    elif case == "outside":
         sl = tmp_path / "s.json"
         sl.write_text(json.dumps({"scanlines": [{"id": "x", "points": [[0, 0], [500, 10]]}]}))
+    extra: list[str] = []
+    if case in ("unknown_param", "param_bounds"):
+        bad = {"windw_s": 60} if case == "unknown_param" else {"window_s": 1}
+        (tmp_path / "p.json").write_text(json.dumps(bad))
+        extra = ["--params", str(tmp_path / "p.json")]
     args = _parser().parse_args(
-        ["process", str(video), "--scanlines", str(sl), "--out", str(tmp_path / "o")]
+        ["process", str(video), "--scanlines", str(sl), "--out", str(tmp_path / "o"), *extra]
     )
     assert args.handler(args) != 0
     err = capsys.readouterr().err
     assert "simt process:" in err and "Traceback" not in err
+    if extra:
+        assert ("windw_s" if case == "unknown_param" else "window_s must be >= 5") in err
     assert not (tmp_path / "o" / "trajectories.csv").exists()
