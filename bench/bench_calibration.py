@@ -224,6 +224,7 @@ def bench_brno() -> None:
     pub = json.loads((root / "brno_system_calibrations.json").read_text())
     rows = []
     sens = []
+    fsens: list[list[Any]] = []
     out = []
     for s in SESSIONS:
         gt = json.loads((root / s / "gt_data.json").read_text())
@@ -243,10 +244,19 @@ def bench_brno() -> None:
                 r = calibrate_from_vanishing_points(gt["laneDivLines"], cross, (1920, 1080), pairs,
                                                     scale_index=k)
                 e = brno_car_speeds(r.calibration, gt)["error_pct"]
-                cells += [float(np.median(np.abs(e))), float(np.median(e)), float(r.focal_px)]
+                cells += [float(np.median(np.abs(e))), float(np.median(e)),
+                          f"{r.focal_px:.0f}{' (assumed)' if r.focal_assumed else ''}"]
                 res[vname] = {"median_abs_pct": float(np.median(np.abs(e))),
                               "median_pct": float(np.median(e)), "f": r.focal_px,
-                              "cars": len(e)}
+                              "focal_assumed": r.focal_assumed, "cars": len(e)}
+                if r.focal_assumed:
+                    # along the lanes the speeds should hardly depend on the assumed focal
+                    for f in (1000.0, 4000.0, 9000.0):
+                        rf = calibrate_from_vanishing_points(gt["laneDivLines"], cross,
+                                                             (1920, 1080), pairs, scale_index=k,
+                                                             focal_px=f)
+                        ef = brno_car_speeds(rf.calibration, gt)["error_pct"]
+                        fsens.append([s, vname, f, float(np.median(np.abs(ef)))])
                 if "lane-width" in vname:
                     alt = []
                     for i, p in enumerate(pairs):
@@ -276,6 +286,10 @@ def bench_brno() -> None:
             "ours (+lane-width dirs) |err| med", "signed med", "f px",
             "published optimal |err| med", "signed med",
             "published bmvc14 |err| med", "signed med"], rows)
+    if fsens:
+        _table("BrnoCompSpeed, focal length assumed (cross lines nearly parallel): the same "
+               "session with other focal lengths given", ["session", "variant", "f px",
+                                                          "|err| med"], fsens)
     _table("BrnoCompSpeed sensitivity: |speed error| median (%) for every possible choice of the "
            "one along-traffic scale pair (VP2 from measurement lines + lane-width directions)",
            ["session", "pairs", "best", "median", "worst"], sens)

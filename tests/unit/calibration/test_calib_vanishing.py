@@ -14,7 +14,11 @@ from pipeline.calibration.datasets import (
     brno_published_camera,
     brno_scale_pair,
 )
-from pipeline.calibration.errors import DegenerateGeometryError, InsufficientPointsError
+from pipeline.calibration.errors import (
+    CalibrationError,
+    DegenerateGeometryError,
+    InsufficientPointsError,
+)
 from pipeline.calibration.vanishing import (
     anchor_to_crs,
     calibrate_from_lines_json,
@@ -74,8 +78,38 @@ def test_noisy_lines_json_and_errors(camera_factory, rng):
     with pytest.raises(InsufficientPointsError, match="known length"):
         calibrate_from_vanishing_points(lanes, cross, (1280, 720), [])
     parallel = [[[0, 0], [100, 0]], [[0, 10], [100, 10]]]
-    with pytest.raises(DegenerateGeometryError, match="infinity"):
-        calibrate_from_vanishing_points(lanes, parallel, (1280, 720), spec["known_lengths"])
+    with pytest.raises(DegenerateGeometryError, match=r"VP1 .* infinity"):
+        calibrate_from_vanishing_points(parallel, cross, (1280, 720), spec["known_lengths"])
+    with pytest.raises(CalibrationError, match="focal_px"):
+        calibrate_from_vanishing_points(lanes, cross, (1280, 720), spec["known_lengths"],
+                                        focal_px=-5.0)
+
+
+def test_parallel_cross_lines_keep_lengths_along_the_traffic(camera_factory):
+    # looking straight down the road: the stop lines are parallel in the image (VP2 at
+    # infinity) and the focal length cannot be measured; along the traffic the road is still
+    # measured right whatever focal length is assumed, across it only with the true one
+    cam = camera_factory(f=1400.0, size=(1280, 720), yaw=0.0, tilt=60.0, height=7.0, crs=None)
+    lanes = [_ground_segment(cam, [x, 5, 0], [x, 50, 0]) for x in (-3.5, 0.0, 3.5)]
+    cross = [_ground_segment(cam, [-6, y, 0], [6, y, 0]) for y in (8.0, 14.0, 22.0)]
+
+    def pair(a, b):
+        p = cam.project(np.array([cam.origin + np.array(a), cam.origin + np.array(b)]))
+        return {"p1": p[0].tolist(), "p2": p[1].tolist(), "length_m": float(np.linalg.norm(np.subtract(a, b)))}
+
+    known = [pair([0, 10, 0], [0, 20, 0]), pair([3.5, 12, 0], [3.5, 30, 0]),
+             pair([-1.75, 25, 0], [1.75, 25, 0])]
+    assumed = calibrate_from_vanishing_points(lanes, cross, (1280, 720), known, pp=cam.K[:2, 2])
+    assert assumed.focal_assumed and assumed.calibration.extra["focal_assumed"]
+    assert assumed.focal_px == pytest.approx(np.hypot(1280, 720))
+    along, across = assumed.length_check[1], assumed.length_check[2]
+    assert abs(along["error_pct"]) < 0.5
+    assert abs(across["error_pct"]) > 2.0  # the assumed focal length is wrong by 5 %
+    given = calibrate_from_vanishing_points(lanes, cross, (1280, 720), known, pp=cam.K[:2, 2],
+                                            focal_px=1400.0)
+    assert not given.focal_assumed
+    assert all(abs(c["error_pct"]) < 0.5 for c in given.length_check)
+    assert given.camera_height_m == pytest.approx(7.0, rel=0.01)
 
 
 SESSIONS = ["session0_left", "session0_center", "session0_right", "session1_center",
@@ -95,6 +129,12 @@ def test_brnocompspeed_speeds_within_one_percent(shared_data, session):
     ours = brno_car_speeds(res.calibration, gt)
     assert len(ours["error_pct"]) > 30
     assert np.median(np.abs(ours["error_pct"])) <= 1.0
+    # strictly as the issue words it: VP2 from the measurement lines only (in session 4 they
+    # are nearly parallel: the focal length is then assumed, speeds along the lanes hold)
+    strict = calibrate_from_vanishing_points(gt["laneDivLines"], list(gt["measurementLines"]),
+                                             (1920, 1080), pairs, scale_index=brno_scale_pair(pairs))
+    assert strict.focal_assumed == (session == "session4_center")
+    assert np.median(np.abs(brno_car_speeds(strict.calibration, gt)["error_pct"])) <= 1.0
     # the published reference calibration through the same code is also within 1 %
     pub = json.loads((root / "brno_system_calibrations.json").read_text())[session]
     ref = brno_car_speeds(brno_published_camera(pub["dubska_optimal_calib"]), gt)

@@ -204,7 +204,8 @@ class VPResult:
     calibration : Calibration
         Local metric frame (y along traffic, z up, road z = 0).
     vp1, vp2 : ndarray, shape (2,)
-        Vanishing points used (pixels).
+        Vanishing points used (pixels); VP2 is homogeneous, shape (3,) with last coordinate
+        0, when it lies at infinity.
     focal_px : float
     camera_height_m : float
     tilt_deg : float
@@ -212,6 +213,11 @@ class VPResult:
     length_check : list of dict
         For every known length given (the one used for the scale and any others):
         ``{"expected_m", "measured_m", "error_pct", "used_for_scale"}``.
+    focal_assumed : bool
+        The two vanishing points could not fix the focal length (the cross lines are nearly
+        parallel in the image) and none was given: ``focal_px`` is the image diagonal, an
+        assumption. Lengths and speeds along the traffic do not depend on it; lengths across
+        the traffic (lateral positions) do.
     """
 
     calibration: Calibration
@@ -221,23 +227,28 @@ class VPResult:
     camera_height_m: float
     tilt_deg: float
     length_check: list[dict[str, Any]]
+    focal_assumed: bool = False
 
 
 def camera_from_vanishing_points(
     vp1: ArrayLike, vp2: ArrayLike, image_size: tuple[int, int], *,
-    pp: ArrayLike | None = None, height: float = 1.0,
+    pp: ArrayLike | None = None, height: float = 1.0, focal_px: float | None = None,
 ) -> Calibration:
     """Camera (up to scale given by ``height``) from two vanishing points.
 
     Parameters
     ----------
-    vp1, vp2 : array_like, shape (2,)
-        Finite vanishing points along and across the traffic.
+    vp1, vp2 : array_like, shape (2,) or (3,)
+        Vanishing points along and across the traffic (VP2 may be homogeneous with last
+        coordinate 0, a point at infinity, when ``focal_px`` is given).
     image_size : tuple of int
     pp : array_like, optional
         Principal point, default the image centre ``(w/2, h/2)``.
     height : float, default 1.0
         Camera height above the road in metres.
+    focal_px : float, optional
+        Focal length to use instead of the one the two vanishing points imply (VP2 must then
+        be consistent with it, see :func:`vp2_on_horizon`).
 
     Returns
     -------
@@ -245,13 +256,39 @@ def camera_from_vanishing_points(
     """
     w, h = image_size
     ppa = np.array([w / 2.0, h / 2.0]) if pp is None else np.asarray(pp, dtype=float)[:2]
-    f = focal_from_vanishing_points(vp1, vp2, ppa)
+    f = float(focal_px) if focal_px is not None else focal_from_vanishing_points(vp1, vp2, ppa)
     K = np.array([[f, 0.0, ppa[0]], [0.0, f, ppa[1]], [0.0, 0.0, 1.0]])
     R = rotation_from_vanishing_points(vp1, vp2, K)
     C = np.array([0.0, 0.0, float(height)])
     return Calibration(K=K, dist=np.zeros(5), rvec=rvec_from_rotation(R), tvec=-R @ C,
                        origin=np.zeros(3), crs=None, image_size=(int(w), int(h)),
                        ground={"type": "plane", "z": 0.0})
+
+
+def vp2_on_horizon(
+    vp1: ArrayLike, direction: ArrayLike, pp: ArrayLike, focal_px: float
+) -> FloatArray:
+    """The vanishing point across the traffic that a focal length implies on a horizon.
+
+    The road's horizon is the line through VP1 with the given direction (towards the measured
+    VP2). The point on it whose direction is orthogonal to VP1's, for focal length ``f``,
+    satisfies ``(vp1 - pp)·(vp2 - pp) = -f²``.
+
+    Returns
+    -------
+    ndarray, shape (2,) or (3,)
+        The point in pixels, or homogeneous ``(dx, dy, 0)`` when it lies at infinity (the
+        horizon is perpendicular to ``vp1 - pp``).
+    """
+    v1 = np.asarray(vp1, dtype=float)[:2]
+    u = np.asarray(direction, dtype=float)[:2]
+    u = u / np.linalg.norm(u)
+    a = v1 - np.asarray(pp, dtype=float)[:2]
+    au = float(a @ u)
+    if abs(au) <= 1e-9 * max(1.0, float(np.linalg.norm(a))):
+        return np.array([u[0], u[1], 0.0])
+    lam = -(focal_px**2 + float(a @ a)) / au
+    return np.asarray(v1 + lam * u, dtype=float)
 
 
 def ground_distance(cal: Calibration, p1: ArrayLike, p2: ArrayLike) -> float:
@@ -276,8 +313,20 @@ def calibrate_from_vanishing_points(
     *,
     pp: ArrayLike | None = None,
     scale_index: int = 0,
+    focal_px: float | None = None,
 ) -> VPResult:
     """Calibrate from lane lines, cross lines and one known length.
+
+    The focal length follows from the two vanishing points when they are of orthogonal
+    directions as seen from the principal point. When they cannot be (the cross lines are
+    nearly parallel in the image: VP2 at infinity, or so far away that noise puts it on the
+    wrong side), only the horizon, the line through VP1 towards VP2, is known. The focal
+    length is then ``focal_px`` if given, else assumed to be the image diagonal, and VP2 is
+    placed on the measured horizon where that focal length puts it (:func:`vp2_on_horizon`).
+    Every camera with this horizon rectifies the road plane up to the same affinity, so
+    lengths along the traffic (and the speeds along the lanes) come out the same whatever the
+    focal length; lengths across the traffic do not. The result says so
+    (``focal_assumed``).
 
     Parameters
     ----------
@@ -293,6 +342,8 @@ def calibrate_from_vanishing_points(
     pp : array_like, optional
         Principal point (default image centre).
     scale_index : int, default 0
+    focal_px : float, optional
+        A known focal length (pixels): VP2 is then only used for the horizon's direction.
 
     Returns
     -------
@@ -306,14 +357,33 @@ def calibrate_from_vanishing_points(
         raise InsufficientPointsError("one known length on the road is needed for the scale")
     vp1h = vanishing_point(lane_lines, image_size)
     vp2h = vanishing_point(cross_lines, image_size)
-    for name, v in (("VP1 (lane lines)", vp1h), ("VP2 (cross lines)", vp2h)):
-        if v[2] == 0.0:
-            raise DegenerateGeometryError(
-                f"{name} is at infinity (the lines are parallel in the image); this view needs "
-                "a known focal length instead"
-            )
-    vp1, vp2 = vp1h[:2], vp2h[:2]
-    unit = camera_from_vanishing_points(vp1, vp2, image_size, pp=pp, height=1.0)
+    if vp1h[2] == 0.0:
+        raise DegenerateGeometryError(
+            "VP1 (lane lines) is at infinity (the lane lines are parallel in the image): the "
+            "road direction's vanishing point is needed"
+        )
+    if focal_px is not None and not (np.isfinite(focal_px) and focal_px > 0):
+        raise CalibrationError(f"focal_px must be a positive number of pixels, got {focal_px}")
+    w, h = image_size
+    ppa = np.array([w / 2.0, h / 2.0]) if pp is None else np.asarray(pp, dtype=float)[:2]
+    vp1 = vp1h[:2]
+    if vp2h[2] == 0.0:
+        toward = vp2h[:2]
+        orthogonal = False
+    else:
+        toward = vp2h[:2] - vp1
+        orthogonal = -float((vp1 - ppa) @ (vp2h[:2] - ppa)) > 0
+    focal_assumed = focal_px is None and not orthogonal
+    if focal_px is None and orthogonal:
+        vp2 = vp2h[:2]
+        unit = camera_from_vanishing_points(vp1, vp2, image_size, pp=ppa, height=1.0)
+    else:
+        if float(np.linalg.norm(toward)) == 0.0:
+            raise DegenerateGeometryError("VP1 and VP2 coincide")
+        f = float(focal_px) if focal_px is not None else float(math.hypot(w, h))
+        vp2 = vp2_on_horizon(vp1, toward, ppa, f)
+        unit = camera_from_vanishing_points(vp1, vp2, image_size, pp=ppa, height=1.0,
+                                            focal_px=f)
     checks: list[dict[str, Any]] = []
     lengths = []
     for i, kl in enumerate(known_lengths):
@@ -340,10 +410,11 @@ def calibrate_from_vanishing_points(
     tilt = math.degrees(math.asin(min(1.0, max(-1.0, -opt_axis[2]))))
     cal.extra.update({
         "method": "vanishing_points", "vp1": vp1.tolist(), "vp2": vp2.tolist(),
-        "camera_height_m": height, "length_check": checks,
+        "camera_height_m": height, "length_check": checks, "focal_assumed": focal_assumed,
     })
     return VPResult(calibration=cal, vp1=vp1, vp2=vp2, focal_px=float(cal.K[0, 0]),
-                    camera_height_m=height, tilt_deg=tilt, length_check=checks)
+                    camera_height_m=height, tilt_deg=tilt, length_check=checks,
+                    focal_assumed=focal_assumed)
 
 
 def anchor_to_crs(
@@ -422,6 +493,7 @@ def calibrate_from_lines_json(spec: Mapping[str, Any]) -> VPResult:
          "cross_lines": [[[u1, v1], [u2, v2]], ...],       # >= 2, across the traffic
          "known_lengths": [{"p1": [u, v], "p2": [u, v], "length_m": 3.5}],
          "principal_point": [cx, cy],                      # optional
+         "focal_px": 2200.0,                               # optional, a known focal length
          "anchor": {"crs": "EPSG:32618", "pixels": [[u, v], ...],
                     "world_xy": [[x, y], ...], "ground_z": 20.0}}   # optional
 
@@ -443,9 +515,11 @@ def calibrate_from_lines_json(spec: Mapping[str, Any]) -> VPResult:
             "LINES.json needs image_size, lane_lines (>=2), cross_lines (>=2) and known_lengths"
         ) from exc
     kl = spec.get("known_lengths") or ([spec["known_length"]] if "known_length" in spec else [])
+    focal = spec.get("focal_px")
     res = calibrate_from_vanishing_points(lane, cross, image_size, kl,
                                           pp=spec.get("principal_point"),
-                                          scale_index=int(spec.get("scale_index", 0)))
+                                          scale_index=int(spec.get("scale_index", 0)),
+                                          focal_px=None if focal is None else float(focal))
     anchor = spec.get("anchor")
     if anchor:
         res.calibration = anchor_to_crs(res.calibration, anchor["pixels"], anchor["world_xy"],
@@ -465,4 +539,5 @@ __all__ = [
     "rescale",
     "rotation_from_vanishing_points",
     "vanishing_point",
+    "vp2_on_horizon",
 ]

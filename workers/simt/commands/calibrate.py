@@ -255,7 +255,16 @@ def cmd_calibrate_vp(args: argparse.Namespace) -> int:
     _write_json(Path(args.out), cal.to_json())
     print(f"f = {res.focal_px:.1f} px, camera height = {res.camera_height_m:.3f} m, "
           f"tilt = {res.tilt_deg:.2f} deg, vp1 = ({res.vp1[0]:.1f}, {res.vp1[1]:.1f}), "
-          f"vp2 = ({res.vp2[0]:.1f}, {res.vp2[1]:.1f})")
+          + (f"vp2 = ({res.vp2[0]:.1f}, {res.vp2[1]:.1f})" if res.vp2.size == 2
+             else f"vp2 at infinity towards ({res.vp2[0]:.3f}, {res.vp2[1]:.3f})"))
+    if res.focal_assumed:
+        print(
+            "simt calibrate-vp: warning: the cross lines are nearly parallel in the image, so "
+            f"the focal length cannot be measured; assumed f = {res.focal_px:.0f} px (the image "
+            "diagonal; give a known one as focal_px in LINES.json). Distances and speeds along "
+            "the traffic do not depend on it, distances across the traffic do.",
+            file=sys.stderr,
+        )
     print(f"wrote {args.out}")
     return 0
 
