@@ -224,3 +224,32 @@ def test_calibrate_intrinsics_cli(tmp_path, capsys):
     from pipeline.calibration.intrinsics import intrinsics_from_json
 
     assert intrinsics_from_json(doc).dist[0] < -0.1
+
+
+def test_calibrate_vp_cli_warns_when_the_focal_length_is_assumed(tmp_path, shared_data, capsys):
+    gt_path = shared_data / "calibration" / "brnocompspeed" / "session4_center" / "gt_data.json"
+    if not gt_path.is_file():
+        pytest.skip("BrnoCompSpeed not available")
+    from pipeline.calibration.datasets import brno_car_speeds, brno_distance_pairs, brno_scale_pair
+    from pipeline.calibration.model import Calibration
+
+    gt = json.loads(gt_path.read_text())
+    pairs = brno_distance_pairs(gt)
+    # session 4's measurement lines are nearly parallel in the image: f is not measurable
+    spec = {"image_size": [1920, 1080], "lane_lines": gt["laneDivLines"],
+            "cross_lines": list(gt["measurementLines"]),
+            "known_lengths": [pairs[brno_scale_pair(pairs)]]}
+    lines = tmp_path / "lines.json"
+    lines.write_text(json.dumps(spec))
+    out = tmp_path / "calib.json"
+    assert _run(["calibrate-vp", "--lines", str(lines), "--out", str(out)]) == 0
+    assert "focal length cannot be measured" in capsys.readouterr().err
+    doc = json.loads(out.read_text())
+    assert doc["focal_assumed"] is True
+    cal = Calibration.from_json(doc)
+    assert np.median(np.abs(brno_car_speeds(cal, gt)["error_pct"])) < 1.0
+    spec["focal_px"] = 4000.0
+    lines.write_text(json.dumps(spec))
+    assert _run(["calibrate-vp", "--lines", str(lines), "--out", str(out)]) == 0
+    assert "cannot be measured" not in capsys.readouterr().err
+    assert Calibration.from_json(json.loads(out.read_text())).K[0, 0] == pytest.approx(4000.0)
