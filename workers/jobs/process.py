@@ -30,6 +30,9 @@ if TYPE_CHECKING:
     from pipeline.calibration.model import Calibration
 
 PICTURE_BUDGET = 32 << 20  # bytes of BGR STmap pictures rendered at the same time
+#: metres of road per pixel at a scanline's first point above which entries are imprecise (on
+#: the generated scenes 36 % of entries match there against 77 % below 0.05 m/px)
+COARSE_ENTRY_M_PER_PX = 0.3
 
 log = logging.getLogger(__name__)
 
@@ -80,6 +83,8 @@ class ProcessResult:
     tracks: list[TrackResult]
     #: scanline id → share of strand motion from the first point towards the last (-1..1)
     direction: dict[str, float | None] = field(default_factory=dict)
+    #: scanline id → metres of road per pixel at its first and last point (calibrated only)
+    resolution: dict[str, tuple[float, float] | None] = field(default_factory=dict)
 
 
 def _count(tracks: list[TrackResult], scanlines: list[Scanline]) -> dict[str, int]:
@@ -186,6 +191,17 @@ def process_video(
                 "is it drawn against the traffic? (first point = where traffic enters)",
                 sid,
             )
+    resolution = engine.ground_resolution()
+    for sid, mpp in resolution.items():
+        if mpp is not None and mpp[0] >= COARSE_ENTRY_M_PER_PX:
+            log.warning(
+                "scanline %s: one pixel covers %.2f m of road at its first point (a car is "
+                "about %.0f px long there): entry times will be imprecise; start it nearer the "
+                "camera or use a higher resolution",
+                sid,
+                mpp[0],
+                4.5 / mpp[0],
+            )
     tracks = [_to_result(t, fps) for t in etracks]
     if camera is not None:
         report(0.93, "georeference")
@@ -221,6 +237,7 @@ def process_video(
         processing_s=time.perf_counter() - t0,
         tracks=tracks,
         direction=direction,
+        resolution=resolution,
     )
 
 

@@ -545,6 +545,26 @@ class ScanlineEngine:
         }
 
 
+    def ground_resolution(self) -> dict[str, tuple[float, float] | None]:
+        """Metres of road one scanline pixel covers at its first and at its last point.
+
+        Returns
+        -------
+        dict
+            scanline id → (entry, exit) metres per pixel, the median over the 5 pixels at
+            each end; None when not calibrated or the scanline barely meets the ground.
+        """
+        out: dict[str, tuple[float, float] | None] = {}
+        for ln in self._lanes:
+            g = ln.ground_m
+            if g is None or g.size < 2:
+                out[ln.sl.id] = None
+                continue
+            dg = np.diff(g)
+            out[ln.sl.id] = (float(np.median(dg[:5])), float(np.median(dg[-5:])))
+        return out
+
+
 def _ground_arclength(camera: Camera, pix: I64) -> F64 | None:
     """Ground distance (metres) of each scanline pixel from the first one.
 

@@ -422,3 +422,28 @@ def test_evaluate_cli_pictures(gt: Path, tmp_path: Path, capsys: pytest.CaptureF
     argv = ["evaluate", "--truth", str(gt), "--trajectories", str(bare / "trajectories.csv")]
     assert _run([*argv, "--pictures", str(tmp_path / "p2")]) == 2
     assert "no STmap pictures" in capsys.readouterr().err
+
+
+def test_process_with_calibration_reports_the_ground_resolution(gt: Path, tmp_path: Path) -> None:
+    from jobs.process import _parse_calibration
+    from pipeline.engine import _ground_arclength
+    from pipeline.scanline import parse_scanlines
+
+    run_dir = tmp_path / "cal"
+    argv = ["process", str(gt / "video.mp4"), "--scanlines", str(gt / "scanlines.json"),
+            "--calibration", str(gt / "camera.json"), "--out", str(run_dir), "--quiet",
+            "--no-stmaps"]  # fmt: skip
+    assert _run(argv) == 0
+    summary = json.loads((run_dir / "summary.json").read_text())
+    cam = _parse_calibration(json.loads((gt / "camera.json").read_text()))
+    sls = {s.id: s for s in parse_scanlines(json.loads((gt / "scanlines.json").read_text()))}
+    for s in summary["scanlines"]:
+        g = _ground_arclength(cam, sls[s["id"]].pixels())
+        assert g is not None
+        step = np.diff(g)
+        assert s["entry_m_per_px"] == pytest.approx(float(np.median(step[:5])), abs=1e-4)
+        assert s["exit_m_per_px"] == pytest.approx(float(np.median(step[-5:])), abs=1e-4)
+    # uncalibrated: no such keys
+    plain = tmp_path / "plain"
+    assert _run([*argv[:4], "--out", str(plain), "--quiet", "--no-stmaps"]) == 0
+    assert all("entry_m_per_px" not in s for s in json.loads((plain / "summary.json").read_text())["scanlines"])

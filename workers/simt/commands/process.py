@@ -65,6 +65,13 @@ def _load_json(path: Path, what: str) -> Any:
         raise SystemExit(f"simt process: cannot read {what} {path}: {exc}") from None
 
 
+def _resolution(mpp: tuple[float, float] | None) -> dict[str, float]:
+    """summary.json keys for a scanline's metres of road per pixel (calibrated only)."""
+    if mpp is None:
+        return {}
+    return {"entry_m_per_px": round(mpp[0], 4), "exit_m_per_px": round(mpp[1], 4)}
+
+
 def _fmt(x: float) -> str:
     if not math.isfinite(x):
         return ""
@@ -237,6 +244,7 @@ def _run(args: argparse.Namespace) -> int:
                 "direction_score": None
                 if res.direction.get(s.id) is None
                 else round(float(res.direction[s.id] or 0.0), 3),
+                **_resolution(res.resolution.get(s.id)),
             }
             for s in scanlines
         ],
