@@ -115,31 +115,43 @@ def test_locate_on_lidar_surface(tmp_path, camera_factory, shared_data):
     assert np.median(np.linalg.norm(picked - near[ok], axis=1)) < 0.05
 
 
-def test_calibrate_vp_cli_on_brnocompspeed(tmp_path, shared_data, capsys):
-    gt_path = shared_data / "calibration" / "brnocompspeed" / "session0_center" / "gt_data.json"
+def _brno_lines(shared_data, session, lane_widths):
+    """(gt, LINES.json spec) of a BrnoCompSpeed session: VP2 from its measurement lines (and
+    the lane-width segments' directions), the scale from the longest along-traffic pair."""
+    gt_path = shared_data / "calibration" / "brnocompspeed" / session / "gt_data.json"
     if not gt_path.is_file():
         pytest.skip("BrnoCompSpeed not available")
     from pipeline.calibration.datasets import (
-        brno_car_speeds,
         brno_cross_segments,
         brno_distance_pairs,
         brno_scale_pair,
     )
-    from pipeline.calibration.model import Calibration
 
     gt = json.loads(gt_path.read_text())
     pairs = brno_distance_pairs(gt)
-    spec = {"image_size": [1920, 1080], "lane_lines": gt["laneDivLines"],
-            "cross_lines": list(gt["measurementLines"]) + brno_cross_segments(pairs),
-            "known_lengths": [pairs[brno_scale_pair(pairs)]]}
-    lines = tmp_path / "lines.json"
+    cross = list(gt["measurementLines"]) + (brno_cross_segments(pairs) if lane_widths else [])
+    return gt, {"image_size": [1920, 1080], "lane_lines": gt["laneDivLines"],
+                "cross_lines": cross, "known_lengths": [pairs[brno_scale_pair(pairs)]]}
+
+
+def _calibrate_vp(tmp_path, spec):
+    """CALIB.json written by `simt calibrate-vp` for a LINES.json spec (which must succeed)."""
+    lines, out = tmp_path / "lines.json", tmp_path / "calib.json"
     lines.write_text(json.dumps(spec))
-    out = tmp_path / "calib.json"
     assert _run(["calibrate-vp", "--lines", str(lines), "--out", str(out)]) == 0
+    return json.loads(out.read_text())
+
+
+def test_calibrate_vp_cli_on_brnocompspeed(tmp_path, shared_data, capsys):
+    from pipeline.calibration.datasets import brno_car_speeds
+    from pipeline.calibration.model import Calibration
+
+    gt, spec = _brno_lines(shared_data, "session0_center", lane_widths=True)
+    doc = _calibrate_vp(tmp_path, spec)
     assert "camera height" in capsys.readouterr().out
-    cal = Calibration.from_json(json.loads(out.read_text()))
-    err = brno_car_speeds(cal, gt)["error_pct"]
+    err = brno_car_speeds(Calibration.from_json(doc), gt)["error_pct"]
     assert np.median(np.abs(err)) < 1.0
+    lines, out = tmp_path / "lines.json", tmp_path / "calib.json"
     spec["cross_lines"] = spec["cross_lines"][:1]
     lines.write_text(json.dumps(spec))
     assert _run(["calibrate-vp", "--lines", str(lines), "--out", str(out)]) == 2
@@ -227,29 +239,15 @@ def test_calibrate_intrinsics_cli(tmp_path, capsys):
 
 
 def test_calibrate_vp_cli_warns_when_the_focal_length_is_assumed(tmp_path, shared_data, capsys):
-    gt_path = shared_data / "calibration" / "brnocompspeed" / "session4_center" / "gt_data.json"
-    if not gt_path.is_file():
-        pytest.skip("BrnoCompSpeed not available")
-    from pipeline.calibration.datasets import brno_car_speeds, brno_distance_pairs, brno_scale_pair
+    from pipeline.calibration.datasets import brno_car_speeds
     from pipeline.calibration.model import Calibration
 
-    gt = json.loads(gt_path.read_text())
-    pairs = brno_distance_pairs(gt)
     # session 4's measurement lines are nearly parallel in the image: f is not measurable
-    spec = {"image_size": [1920, 1080], "lane_lines": gt["laneDivLines"],
-            "cross_lines": list(gt["measurementLines"]),
-            "known_lengths": [pairs[brno_scale_pair(pairs)]]}
-    lines = tmp_path / "lines.json"
-    lines.write_text(json.dumps(spec))
-    out = tmp_path / "calib.json"
-    assert _run(["calibrate-vp", "--lines", str(lines), "--out", str(out)]) == 0
+    gt, spec = _brno_lines(shared_data, "session4_center", lane_widths=False)
+    doc = _calibrate_vp(tmp_path, spec)
     assert "focal length cannot be measured" in capsys.readouterr().err
-    doc = json.loads(out.read_text())
     assert doc["focal_assumed"] is True
-    cal = Calibration.from_json(doc)
-    assert np.median(np.abs(brno_car_speeds(cal, gt)["error_pct"])) < 1.0
-    spec["focal_px"] = 4000.0
-    lines.write_text(json.dumps(spec))
-    assert _run(["calibrate-vp", "--lines", str(lines), "--out", str(out)]) == 0
+    assert np.median(np.abs(brno_car_speeds(Calibration.from_json(doc), gt)["error_pct"])) < 1.0
+    doc = _calibrate_vp(tmp_path, {**spec, "focal_px": 4000.0})
     assert "cannot be measured" not in capsys.readouterr().err
-    assert Calibration.from_json(json.loads(out.read_text())).K[0, 0] == pytest.approx(4000.0)
+    assert Calibration.from_json(doc).K[0, 0] == pytest.approx(4000.0)
