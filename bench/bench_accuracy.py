@@ -91,6 +91,42 @@ def event_passages(scene: Path, events_csv: Path) -> list[tuple[str, str, str]]:
     return out
 
 
+#: metres of road per scanline pixel at the event's point (upper bounds of the classes)
+RESOLUTION_CLASSES = ((0.05, "< 0.05 m/px"), (0.1, "0.05-0.1 m/px"), (0.2, "0.1-0.2 m/px"),
+                      (0.4, "0.2-0.4 m/px"), (np.inf, ">= 0.4 m/px"))
+
+
+def event_resolutions(scene: Path, events_csv: Path) -> list[tuple[str, str, str]]:
+    """(kind, ground resolution class, outcome) of every truth event of one scene.
+
+    The resolution is the road length one scanline pixel covers at the event's end point (the
+    median over its first or last 5 pixels), from the scene's true camera: a scanline whose
+    first point lies far from the camera sees its arrivals a few pixels long.
+    """
+    from jobs.process import _parse_calibration
+    from pipeline.engine import _ground_arclength
+    from pipeline.scanline import parse_scanlines
+
+    camera = _parse_calibration(json.loads((scene / "camera.json").read_text()))
+    res: dict[str, tuple[float, float]] = {}
+    for sl in parse_scanlines(json.loads((scene / "scanlines.json").read_text())):
+        g = _ground_arclength(camera, sl.pixels())
+        if g is None or g.size < 6:
+            continue
+        dg = np.diff(g)
+        res[sl.id] = (float(np.median(dg[:5])), float(np.median(dg[-5:])))
+    out = []
+    with events_csv.open(newline="") as fh:
+        for r in csv.DictReader(fh):
+            m = res.get(r["scanline_id"])
+            cls = "unknown"
+            if m is not None:
+                v = m[0] if r["kind"] == "entry" else m[1]
+                cls = next(name for hi, name in RESOLUTION_CLASSES if v < hi)
+            out.append((r["kind"], cls, r["outcome"]))
+    return out
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--seeds", type=int, nargs="+", default=list(HELD_OUT))
@@ -113,6 +149,7 @@ def main() -> int:
     lost: dict[str, int] = {}
     by_speed: Counter[tuple[str, str, str]] = Counter()
     by_passage: Counter[tuple[str, str, str]] = Counter()
+    by_res: Counter[tuple[str, str, str]] = Counter()
     for seed in args.seeds:
         scene = work / f"seed{seed}"
         t0 = time.perf_counter()
@@ -128,6 +165,7 @@ def main() -> int:
         total = json.loads((scene / "eval.json").read_text())["total"]
         by_speed.update(event_speeds(scene, scene / "events.csv"))
         by_passage.update(event_passages(scene, scene / "events.csv"))
+        by_res.update(event_resolutions(scene, scene / "events.csv"))
         per = json.loads((scene / "eval.json").read_text())["scanlines"]
         err = sum(abs(s["detected_count"] - s["truth_count"]) for s in per)
         pooled["truth"] += total["truth_count"]
@@ -172,6 +210,9 @@ def main() -> int:
             {"passage": c, "kind": k, "outcome": o, "n": n}
             for (c, k, o), n in sorted(by_passage.items())
         ],
+        "events_by_ground_resolution": [
+            {"kind": k, "resolution": c, "outcome": o, "n": n} for (k, c, o), n in sorted(by_res.items())
+        ],
         "targets": {"count_accuracy": 0.97, "time_accuracy": 0.95},
     }
     print(
@@ -200,6 +241,14 @@ def main() -> int:
                 continue
             causes = ", ".join(f"{o} {n}" for o, n in sorted(cell.items()) if o != "matched")
             print(f"  {cls:>23} {kind:5}: {cell.get('matched', 0)} / {sum(cell.values())} ({causes})")
+    print("truth events by the road length a scanline pixel covers at the point: matched / all")
+    for kind in ("entry", "exit"):
+        for _, cls in (*RESOLUTION_CLASSES, (0, "unknown")):
+            cell = {o: n for (k, c, o), n in by_res.items() if k == kind and c == cls}
+            if not cell:
+                continue
+            causes = ", ".join(f"{o} {n}" for o, n in sorted(cell.items()) if o != "matched")
+            print(f"  {kind:5} {cls:>14}: {cell.get('matched', 0)} / {sum(cell.values())} ({causes})")
     if args.json:
         args.json.write_text(json.dumps(summary, indent=2))
     return 0
