@@ -104,17 +104,15 @@ def event_resolutions(scene: Path, events_csv: Path) -> list[tuple[str, str, str
     first point lies far from the camera sees its arrivals a few pixels long.
     """
     from jobs.process import _parse_calibration
-    from pipeline.engine import _ground_arclength
+    from pipeline.engine import _ground_arclength, end_resolution
     from pipeline.scanline import parse_scanlines
 
     camera = _parse_calibration(json.loads((scene / "camera.json").read_text()))
     res: dict[str, tuple[float, float]] = {}
     for sl in parse_scanlines(json.loads((scene / "scanlines.json").read_text())):
-        g = _ground_arclength(camera, sl.pixels())
-        if g is None or g.size < 6:
-            continue
-        dg = np.diff(g)
-        res[sl.id] = (float(np.median(dg[:5])), float(np.median(dg[-5:])))
+        m = end_resolution(_ground_arclength(camera, sl.pixels()))
+        if m is not None:
+            res[sl.id] = m
     out = []
     with events_csv.open(newline="") as fh:
         for r in csv.DictReader(fh):
@@ -125,6 +123,19 @@ def event_resolutions(scene: Path, events_csv: Path) -> list[tuple[str, str, str
                 cls = next(name for hi, name in RESOLUTION_CLASSES if v < hi)
             out.append((r["kind"], cls, r["outcome"]))
     return out
+
+
+def _print_breakdown(
+    title: str, counts: Counter[tuple[str, str, str]], rows: list[tuple[str, tuple[str, str]]]
+) -> None:
+    """One line per (label, key) with events: matched / all, then the lost ones by cause."""
+    print(title)
+    for label, key in rows:
+        cell = {o: n for (a, b, o), n in counts.items() if (a, b) == key}
+        if not cell:
+            continue
+        causes = ", ".join(f"{o} {n}" for o, n in sorted(cell.items()) if o != "matched")
+        print(f"  {label}: {cell.get('matched', 0)} / {sum(cell.values())} ({causes})")
 
 
 def main() -> int:
@@ -225,30 +236,22 @@ def main() -> int:
         "truth events not matched, by cause (each scene's events.csv lists them): "
         + ", ".join(f"{k} {n} ({100 * n / n_ev:.1f} %)" for k, n in lost.items())
     )
-    print("truth events by kind and front speed at the point: matched / all (lost by cause)")
-    for kind in ("entry", "exit"):
-        for _, _, cls in (*SPEED_CLASSES, (0, 0, "unknown")):
-            cell = {o: n for (k, c, o), n in by_speed.items() if k == kind and c == cls}
-            if not cell:
-                continue
-            causes = ", ".join(f"{o} {n}" for o, n in sorted(cell.items()) if o != "matched")
-            print(f"  {kind:5} {cls:>13}: {cell.get('matched', 0)} / {sum(cell.values())} ({causes})")
-    print("truth events by the vehicle's passage in the clip: matched / all (lost by cause)")
-    for cls in PASSAGE_CLASSES.values():
-        for kind in ("entry", "exit"):
-            cell = {o: n for (c, k, o), n in by_passage.items() if c == cls and k == kind}
-            if not cell:
-                continue
-            causes = ", ".join(f"{o} {n}" for o, n in sorted(cell.items()) if o != "matched")
-            print(f"  {cls:>23} {kind:5}: {cell.get('matched', 0)} / {sum(cell.values())} ({causes})")
-    print("truth events by the road length a scanline pixel covers at the point: matched / all")
-    for kind in ("entry", "exit"):
-        for _, cls in (*RESOLUTION_CLASSES, (0, "unknown")):
-            cell = {o: n for (k, c, o), n in by_res.items() if k == kind and c == cls}
-            if not cell:
-                continue
-            causes = ", ".join(f"{o} {n}" for o, n in sorted(cell.items()) if o != "matched")
-            print(f"  {kind:5} {cls:>14}: {cell.get('matched', 0)} / {sum(cell.values())} ({causes})")
+    kinds = ("entry", "exit")
+    _print_breakdown(
+        "truth events by kind and front speed at the point: matched / all (lost by cause)",
+        by_speed,
+        [(f"{k:5} {c:>13}", (k, c)) for k in kinds for *_, c in (*SPEED_CLASSES, (0, 0, "unknown"))],
+    )
+    _print_breakdown(
+        "truth events by the vehicle's passage in the clip: matched / all (lost by cause)",
+        by_passage,
+        [(f"{c:>23} {k:5}", (c, k)) for c in PASSAGE_CLASSES.values() for k in kinds],
+    )
+    _print_breakdown(
+        "truth events by the road length a scanline pixel covers at the point: matched / all",
+        by_res,
+        [(f"{k:5} {c:>14}", (k, c)) for k in kinds for _, c in (*RESOLUTION_CLASSES, (0, "unknown"))],
+    )
     if args.json:
         args.json.write_text(json.dumps(summary, indent=2))
     return 0

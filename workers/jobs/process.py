@@ -31,7 +31,7 @@ if TYPE_CHECKING:
 
 PICTURE_BUDGET = 32 << 20  # bytes of BGR STmap pictures rendered at the same time
 #: metres of road per pixel at a scanline's first point above which entries are imprecise (on
-#: the generated scenes 36 % of entries match there against 77 % below 0.05 m/px)
+#: the generated tuning scenes 37 % of entries match at 0.4 m/px or more, 76 % below 0.05)
 COARSE_ENTRY_M_PER_PX = 0.3
 
 log = logging.getLogger(__name__)
@@ -157,9 +157,10 @@ def process_video(
         if progress is not None:
             progress(float(min(max(frac, 0.0), 1.0)), stage)
 
-    if isinstance(path, VideoReader) and path.frames_read:
+    reader = path if isinstance(path, VideoReader) else VideoReader(path)
+    if reader.frames_read:
         raise ValueError("process_video needs a reader that has not been read from")
-    with path if isinstance(path, VideoReader) else VideoReader(path) as reader:
+    with reader:
         fps = reader.fps
         engine = ScanlineEngine(
             scanlines,

@@ -9,12 +9,16 @@ must stay importable without OpenCV.
 from __future__ import annotations
 
 import math
+import operator
 from dataclasses import dataclass, field, fields
 from typing import Any
 
 from pipeline.errors import ParamsError
 
 _TYPES: dict[str, type] = {"float": float, "int": int, "bool": bool}
+#: field metadata key, the comparison that breaks the bound, how the bound reads
+_BOUNDS = (("ge", operator.lt, ">="), ("gt", operator.le, ">"), ("le", operator.gt, "<="),
+           ("lt", operator.ge, "<"))  # fmt: skip
 
 
 def _f(
@@ -303,16 +307,10 @@ class EngineParams:
     def __post_init__(self) -> None:
         for f in fields(self):
             value = _checked(f.name, str(f.type), getattr(self, f.name))
-            m = f.metadata
-            bad = (
-                (m.get("ge") is not None and value < m["ge"], f">= {m.get('ge')}"),
-                (m.get("gt") is not None and value <= m["gt"], f"> {m.get('gt')}"),
-                (m.get("le") is not None and value > m["le"], f"<= {m.get('le')}"),
-                (m.get("lt") is not None and value >= m["lt"], f"< {m.get('lt')}"),
-            )
-            for failed, bound in bad:
-                if failed:
-                    raise ParamsError(f"{f.name} must be {bound}, got {value!r}")
+            for key, violates, text in _BOUNDS:
+                bound = f.metadata.get(key)
+                if bound is not None and violates(value, bound):
+                    raise ParamsError(f"{f.name} must be {text} {bound}, got {value!r}")
             object.__setattr__(self, f.name, value)
         if self.canny_low >= self.canny_high:
             raise ParamsError("canny_low must be smaller than canny_high")

@@ -554,15 +554,23 @@ class ScanlineEngine:
             scanline id → (entry, exit) metres per pixel, the median over the 5 pixels at
             each end; None when not calibrated or the scanline barely meets the ground.
         """
-        out: dict[str, tuple[float, float] | None] = {}
-        for ln in self._lanes:
-            g = ln.ground_m
-            if g is None or g.size < 2:
-                out[ln.sl.id] = None
-                continue
-            dg = np.diff(g)
-            out[ln.sl.id] = (float(np.median(dg[:5])), float(np.median(dg[-5:])))
-        return out
+        return {ln.sl.id: end_resolution(ln.ground_m) for ln in self._lanes}
+
+
+def end_resolution(ground_m: F64 | None, n: int = 5) -> tuple[float, float] | None:
+    """Metres per pixel at a scanline's first and last point.
+
+    Parameters
+    ----------
+    ground_m : ndarray, shape (L,), or None
+        Ground distance of each pixel from the first one (:func:`_ground_arclength`).
+    n : int
+        The median is over the steps of the first and last ``n`` pixels.
+    """
+    if ground_m is None or ground_m.size < 2:
+        return None
+    dg = np.diff(ground_m)
+    return float(np.median(dg[:n])), float(np.median(dg[-n:]))
 
 
 def _ground_arclength(camera: Camera, pix: I64) -> F64 | None:

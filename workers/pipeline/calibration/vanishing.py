@@ -230,6 +230,12 @@ class VPResult:
     focal_assumed: bool = False
 
 
+def _principal_point(image_size: tuple[int, int], pp: ArrayLike | None) -> FloatArray:
+    """``pp``, or the image centre ``(w/2, h/2)`` when None."""
+    w, h = image_size
+    return np.array([w / 2.0, h / 2.0]) if pp is None else np.asarray(pp, dtype=float)[:2]
+
+
 def camera_from_vanishing_points(
     vp1: ArrayLike, vp2: ArrayLike, image_size: tuple[int, int], *,
     pp: ArrayLike | None = None, height: float = 1.0, focal_px: float | None = None,
@@ -255,7 +261,7 @@ def camera_from_vanishing_points(
     Calibration
     """
     w, h = image_size
-    ppa = np.array([w / 2.0, h / 2.0]) if pp is None else np.asarray(pp, dtype=float)[:2]
+    ppa = _principal_point(image_size, pp)
     f = float(focal_px) if focal_px is not None else focal_from_vanishing_points(vp1, vp2, ppa)
     K = np.array([[f, 0.0, ppa[0]], [0.0, f, ppa[1]], [0.0, 0.0, 1.0]])
     R = rotation_from_vanishing_points(vp1, vp2, K)
@@ -364,26 +370,24 @@ def calibrate_from_vanishing_points(
         )
     if focal_px is not None and not (np.isfinite(focal_px) and focal_px > 0):
         raise CalibrationError(f"focal_px must be a positive number of pixels, got {focal_px}")
-    w, h = image_size
-    ppa = np.array([w / 2.0, h / 2.0]) if pp is None else np.asarray(pp, dtype=float)[:2]
+    ppa = _principal_point(image_size, pp)
     vp1 = vp1h[:2]
-    if vp2h[2] == 0.0:
-        toward = vp2h[:2]
-        orthogonal = False
+    measured: float | None = None
+    if focal_px is None and vp2h[2] != 0.0:
+        try:
+            measured = focal_from_vanishing_points(vp1, vp2h[:2], ppa)
+        except DegenerateGeometryError:
+            pass  # VP2 so far away that noise put it on the wrong side: only the horizon holds
+    focal_assumed = focal_px is None and measured is None
+    if measured is not None:
+        f, vp2 = measured, vp2h[:2]
     else:
-        toward = vp2h[:2] - vp1
-        orthogonal = -float((vp1 - ppa) @ (vp2h[:2] - ppa)) > 0
-    focal_assumed = focal_px is None and not orthogonal
-    if focal_px is None and orthogonal:
-        vp2 = vp2h[:2]
-        unit = camera_from_vanishing_points(vp1, vp2, image_size, pp=ppa, height=1.0)
-    else:
+        toward = vp2h[:2] if vp2h[2] == 0.0 else vp2h[:2] - vp1
         if float(np.linalg.norm(toward)) == 0.0:
             raise DegenerateGeometryError("VP1 and VP2 coincide")
-        f = float(focal_px) if focal_px is not None else float(math.hypot(w, h))
+        f = float(focal_px) if focal_px is not None else float(math.hypot(*image_size))
         vp2 = vp2_on_horizon(vp1, toward, ppa, f)
-        unit = camera_from_vanishing_points(vp1, vp2, image_size, pp=ppa, height=1.0,
-                                            focal_px=f)
+    unit = camera_from_vanishing_points(vp1, vp2, image_size, pp=ppa, height=1.0, focal_px=f)
     checks: list[dict[str, Any]] = []
     lengths = []
     for i, kl in enumerate(known_lengths):
