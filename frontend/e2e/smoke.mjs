@@ -181,6 +181,12 @@ async function main() {
     );
     const buffer = await page.screenshot({path: SHOT});
     if (!box) return finish({...result, ready, error: 'no [data-testid="map"] element'}, 1);
+    // the job's stored warnings, as the info card lists them (opened when behind the toggle)
+    const toggle = page.locator('[data-testid="warnings-toggle"]');
+    if ((await toggle.count()) && (await toggle.getAttribute('aria-expanded')) !== 'true') {
+      await toggle.click();
+    }
+    const warnings = await page.locator('[data-testid="job-warnings"] li').count();
     const png = PNG.sync.read(buffer);
     const {count, area} = countRampPixels(png, box, exclude);
     const out = {
@@ -190,6 +196,7 @@ async function main() {
       job: ready?.job,
       mode: ready?.mode,
       rampPixels: count,
+      warnings,
       mapPixels: area,
       elapsedMs: Date.now() - started,
       ...(consoleErrors.length ? {consoleErrors} : {}),

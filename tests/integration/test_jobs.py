@@ -32,6 +32,13 @@ def test_job_runs_to_success_with_progress(finished_job):
     progress = {s["progress"] for s in seen}
     assert len(progress) >= 3, seen
     assert job["started_at"] and job["finished_at"]
+    # calibrated: the ground resolution at each scanline's ends, and a warning for each
+    # scanline whose first point is coarse
+    summary = job["summary"]
+    res = summary["resolution"]
+    assert res and all(0 < r["entry_m_per_px"] < 5 and 0 < r["exit_m_per_px"] < 5 for r in res.values())
+    coarse = {w["scanline_id"] for w in summary["warnings"] if w["code"] == "coarse_entry"}
+    assert coarse == {sid for sid, r in res.items() if r["entry_m_per_px"] >= 0.3}
 
 
 def test_tracks_are_georeferenced_geojson_in_postgis(api_client, finished_job, demo_scene):

@@ -71,3 +71,5 @@ def test_portal_draws_trajectories_in_chromium(portal, finished_job, tmp_path):
     assert shot.is_file() and shot.stat().st_size > 10_000
     result = json.loads(r.stdout.strip().splitlines()[-1])
     assert result["tracks"] == job["track_count"]
+    # the info card lists the warnings the worker stored with the job
+    assert result["warnings"] == len(job["summary"]["warnings"])

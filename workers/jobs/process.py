@@ -33,6 +33,10 @@ PICTURE_BUDGET = 32 << 20  # bytes of BGR STmap pictures rendered at the same ti
 #: metres of road per pixel at a scanline's first point above which entries are imprecise (on
 #: the generated tuning scenes 37 % of entries match at 0.4 m/px or more, 76 % below 0.05)
 COARSE_ENTRY_M_PER_PX = 0.3
+#: direction score at or below which a scanline is said to be drawn against the traffic (on
+#: the 12 generated accuracy scenes, correctly drawn scanlines score -0.29 at the lowest and
+#: reversed ones -0.77 to -0.91, except through lanes swept by crossing traffic, near 0 both ways)
+AGAINST_TRAFFIC_SCORE = -0.5
 
 log = logging.getLogger(__name__)
 
@@ -85,6 +89,9 @@ class ProcessResult:
     direction: dict[str, float | None] = field(default_factory=dict)
     #: scanline id → metres of road per pixel at its first and last point (calibrated only)
     resolution: dict[str, tuple[float, float] | None] = field(default_factory=dict)
+    #: what the user should know about the scanlines (also logged): drawn against the traffic,
+    #: first point too coarse; ``{"scanline_id", "code", "message"}`` each
+    warnings: list[dict[str, str]] = field(default_factory=list)
 
 
 def _count(tracks: list[TrackResult], scanlines: list[Scanline]) -> dict[str, int]:
@@ -185,24 +192,10 @@ def process_video(
     report(0.9, "extract")
     etracks = engine.finish()
     direction = engine.direction_scores()
-    for sid, score in direction.items():
-        if score is not None and score < 0:
-            log.warning(
-                "scanline %s: strands move from its last point towards its first; "
-                "is it drawn against the traffic? (first point = where traffic enters)",
-                sid,
-            )
     resolution = engine.ground_resolution()
-    for sid, mpp in resolution.items():
-        if mpp is not None and mpp[0] >= COARSE_ENTRY_M_PER_PX:
-            log.warning(
-                "scanline %s: one pixel covers %.2f m of road at its first point (a car is "
-                "about %.0f px long there): entry times will be imprecise; start it nearer the "
-                "camera or use a higher resolution",
-                sid,
-                mpp[0],
-                4.5 / mpp[0],
-            )
+    warnings = scanline_warnings(direction, resolution)
+    for w in warnings:
+        log.warning("scanline %s: %s", w["scanline_id"], w["message"])
     tracks = [_to_result(t, fps) for t in etracks]
     if camera is not None:
         report(0.93, "georeference")
@@ -239,7 +232,39 @@ def process_video(
         tracks=tracks,
         direction=direction,
         resolution=resolution,
+        warnings=warnings,
     )
+
+
+def scanline_warnings(
+    direction: dict[str, float | None], resolution: dict[str, tuple[float, float] | None]
+) -> list[dict[str, str]]:
+    """Warnings about the scanlines from what the engine measured, in scanline order.
+
+    ``against_traffic``: most strand motion goes from the last point towards the first (score
+    at most :data:`AGAINST_TRAFFIC_SCORE`; the first point must be where traffic enters). ``coarse_entry``: one pixel covers at least
+    :data:`COARSE_ENTRY_M_PER_PX` metres of road at the first point (calibrated runs only).
+    """
+    out: list[dict[str, str]] = []
+    for sid in dict.fromkeys([*direction, *resolution]):
+        score = direction.get(sid)
+        if score is not None and score <= AGAINST_TRAFFIC_SCORE:
+            out.append({
+                "scanline_id": sid,
+                "code": "against_traffic",
+                "message": "most strands move from its last point towards its first; is it drawn "
+                "against the traffic? (first point = where traffic enters)",
+            })  # fmt: skip
+        mpp = resolution.get(sid)
+        if mpp is not None and mpp[0] >= COARSE_ENTRY_M_PER_PX:
+            out.append({
+                "scanline_id": sid,
+                "code": "coarse_entry",
+                "message": f"one pixel covers {mpp[0]:.2f} m of road at its first point (a car "
+                f"is about {4.5 / mpp[0]:.0f} px long there): entry times will be imprecise; "
+                "start it nearer the camera or use a higher resolution",
+            })  # fmt: skip
+    return out
 
 
 def _to_result(t: EngineTrack, fps: float) -> TrackResult:

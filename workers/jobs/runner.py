@@ -84,6 +84,13 @@ def _summary(result: Any) -> dict[str, Any]:
         "vehicles": len(result.tracks),
         "per_scanline": counts,
         "georeferenced": any(tr.world is not None for tr in result.tracks),
+        # metres of road per pixel at each scanline's first and last point (calibrated only)
+        "resolution": {
+            sid: {"entry_m_per_px": round(m[0], 4), "exit_m_per_px": round(m[1], 4)}
+            for sid, m in result.resolution.items()
+            if m is not None
+        },
+        "warnings": list(result.warnings),
     }
 
 

@@ -22,7 +22,7 @@ import {makeExtentLayer, makeFrameLayer, makeGridLayer} from './layers/reference
 import {makeTracksLayer} from './layers/tracks';
 import {type Head, headsAt, makeHeadsLayer, makeTripsLayer} from './layers/trips';
 import {KMH, type TrackRow, type TrackSet, timeExtent} from './rows';
-import {frameSize, scanlineStats, summaryFacts} from './stats';
+import {frameSize, scanlineStats, summaryFacts, summaryWarnings} from './stats';
 
 export interface TrackMapProps {
   set: TrackSet;
@@ -85,7 +85,10 @@ export function TrackMap({set, job}: TrackMapProps) {
   const trailLength = trailLengthFor(t0, t1);
   const [time, setTime] = useState(t0);
   const stats = useMemo(() => scanlineStats(set.rows), [set]);
+  const warnings = useMemo(() => summaryWarnings(job.summary), [job.summary]);
   const [showScanlines, setShowScanlines] = useState(() => stats.length <= 6);
+  // a few warnings are shown at once; a longer list waits behind its toggle
+  const [showWarnings, setShowWarnings] = useState(() => warnings.length <= 2);
   const anyUnknown = useMemo(() => set.rows.some((r) => r.speeds.some((s) => s === null)), [set]);
 
   const fitted = useMemo<ViewState | null>(() => {
@@ -269,6 +272,29 @@ export function TrackMap({set, job}: TrackMapProps) {
             Download CSV
           </a>
         </div>
+        {warnings.length ? (
+          <button
+            type="button"
+            className="mapinfo__toggle mapinfo__toggle--warn"
+            aria-expanded={showWarnings}
+            data-testid="warnings-toggle"
+            data-count={warnings.length}
+            onClick={() => setShowWarnings((v) => !v)}
+          >
+            <span className={`caret${showWarnings ? ' caret--open' : ''}`} aria-hidden="true" />
+            Warnings
+            <span className="panel__count">{warnings.length}</span>
+          </button>
+        ) : null}
+        {warnings.length && showWarnings ? (
+          <ul className="mapinfo__warnings" aria-label="Warnings" data-testid="job-warnings">
+            {warnings.map((w) => (
+              <li key={`${w.scanline}:${w.code}:${w.message}`} title={w.code}>
+                {w.scanline ? <strong>{w.scanline}</strong> : null} {w.message}
+              </li>
+            ))}
+          </ul>
+        ) : null}
         {stats.length > 1 || stats[0]?.id ? (
           <button
             type="button"

@@ -1,7 +1,7 @@
 import {describe, expect, it} from 'vitest';
 import {GEO_TRACKS} from '../__fixtures__/tracks';
 import {collectionToTrackSet} from './rows';
-import {frameSize, scanlineStats, summaryFacts} from './stats';
+import {frameSize, scanlineStats, summaryFacts, summaryWarnings} from './stats';
 import {trailLengthFor} from './TrackMap';
 
 describe('scanline stats', () => {
@@ -44,6 +44,23 @@ describe('job summary', () => {
     ]);
     expect(summaryFacts(summary, 6)).toContainEqual(['vehicles', '62']);
     expect(summaryFacts(null)).toEqual([]);
+  });
+
+  it('reads the warnings and skips malformed ones', () => {
+    const w = {
+      warnings: [
+        {scanline_id: 'EB-T1', code: 'coarse_entry', message: 'one pixel covers 0.57 m'},
+        {scanline_id: 'x', code: 'y'},
+        'not an object',
+        {message: 'no scanline'},
+      ],
+    };
+    expect(summaryWarnings(w)).toEqual([
+      {scanline: 'EB-T1', code: 'coarse_entry', message: 'one pixel covers 0.57 m'},
+      {scanline: '', code: '', message: 'no scanline'},
+    ]);
+    expect(summaryWarnings({warnings: 'nope'})).toEqual([]);
+    expect(summaryWarnings(null)).toEqual([]);
   });
 });
 

@@ -75,3 +75,31 @@ export function summaryFacts(
   }
   return facts.slice(0, max);
 }
+
+/** One warning the worker stored with a job (see docs/contracts.md, job summary). */
+export interface JobWarning {
+  scanline: string;
+  code: string;
+  message: string;
+}
+
+/**
+ * The warnings in a job's summary (scanlines drawn against the traffic, first points too
+ * coarse), skipping entries that are not well formed: the summary is free-form JSON.
+ */
+export function summaryWarnings(summary: Record<string, unknown> | null | undefined): JobWarning[] {
+  const raw = summary?.warnings;
+  if (!Array.isArray(raw)) return [];
+  const out: JobWarning[] = [];
+  for (const w of raw) {
+    if (typeof w !== 'object' || w === null) continue;
+    const {scanline_id: scanline, code, message} = w as Record<string, unknown>;
+    if (typeof message !== 'string' || !message) continue;
+    out.push({
+      scanline: typeof scanline === 'string' ? scanline : '',
+      code: typeof code === 'string' ? code : '',
+      message,
+    });
+  }
+  return out;
+}

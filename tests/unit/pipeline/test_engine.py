@@ -254,6 +254,20 @@ def test_direction_score_flags_a_scanline_drawn_against_traffic() -> None:
     assert len(tracks_rev) < len(tracks) / 2
 
 
+def test_scanline_warnings_name_the_scanline_and_the_cause() -> None:
+    from jobs.process import COARSE_ENTRY_M_PER_PX, scanline_warnings
+
+    w = scanline_warnings(
+        {"a": 0.9, "b": -0.6, "c": None, "d": 0.2, "e": -0.3},
+        {"a": (0.02, 0.01), "c": (COARSE_ENTRY_M_PER_PX, 0.05), "d": (0.75, 0.1)},
+    )
+    assert [(x["scanline_id"], x["code"]) for x in w] == [
+        ("b", "against_traffic"), ("c", "coarse_entry"), ("d", "coarse_entry")]  # fmt: skip
+    assert "0.75 m" in w[2]["message"] and "6 px" in w[2]["message"]
+    # a slightly negative score is not evidence (crossing traffic sweeps some scanlines)
+    assert scanline_warnings({"a": 0.0, "e": -0.3}, {}) == []
+
+
 def test_isotonic_fit_is_monotone_least_squares() -> None:
     from pipeline.trajectory import isotonic_increasing
 

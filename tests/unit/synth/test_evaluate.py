@@ -443,7 +443,24 @@ def test_process_with_calibration_reports_the_ground_resolution(gt: Path, tmp_pa
         step = np.diff(g)
         assert s["entry_m_per_px"] == pytest.approx(float(np.median(step[:5])), abs=1e-4)
         assert s["exit_m_per_px"] == pytest.approx(float(np.median(step[-5:])), abs=1e-4)
-    # uncalibrated: no such keys
+    # a warning for exactly the scanlines whose first point is coarse
+    coarse = {w["scanline_id"] for w in summary["warnings"] if w["code"] == "coarse_entry"}
+    assert coarse == {s["id"] for s in summary["scanlines"] if s["entry_m_per_px"] >= 0.3}
+    # uncalibrated: no such keys, and nothing to say about the resolution
     plain = tmp_path / "plain"
     assert _run([*argv[:4], "--out", str(plain), "--quiet", "--no-stmaps"]) == 0
-    assert all("entry_m_per_px" not in s for s in json.loads((plain / "summary.json").read_text())["scanlines"])
+    plain_summary = json.loads((plain / "summary.json").read_text())
+    assert all("entry_m_per_px" not in s for s in plain_summary["scanlines"])
+    assert all(w["code"] != "coarse_entry" for w in plain_summary["warnings"])
+    assert all(w["code"] != "against_traffic" for w in plain_summary["warnings"])
+    # every scanline reversed: most are flagged as drawn against the traffic
+    scan = json.loads((gt / "scanlines.json").read_text())
+    for sl in scan["scanlines"]:
+        sl["points"] = sl["points"][::-1]
+    (tmp_path / "reversed.json").write_text(json.dumps(scan))
+    rev = tmp_path / "rev"
+    assert _run([*argv[:2], "--scanlines", str(tmp_path / "reversed.json"), "--out", str(rev),
+                 "--quiet", "--no-stmaps"]) == 0  # fmt: skip
+    flagged = {w["scanline_id"] for w in json.loads((rev / "summary.json").read_text())["warnings"]
+               if w["code"] == "against_traffic"}  # fmt: skip
+    assert len(flagged) >= len(scan["scanlines"]) / 2

@@ -249,6 +249,7 @@ def _run(args: argparse.Namespace) -> int:
             for s in scanlines
         ],
         "counts": counts,
+        "warnings": res.warnings,
     }
     (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n", encoding="utf-8")
     print(
