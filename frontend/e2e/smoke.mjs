@@ -187,6 +187,12 @@ async function main() {
       await toggle.click();
     }
     const warnings = await page.locator('[data-testid="job-warnings"] li').count();
+    // ... and marks the scanlines they concern in the scanline list
+    const list = page.locator('[data-testid="scanlines-toggle"]');
+    if ((await list.count()) && (await list.getAttribute('aria-expanded')) !== 'true') {
+      await list.click();
+    }
+    const scanlineWarnings = await page.locator('[data-testid="scanline-warning"]').count();
     const png = PNG.sync.read(buffer);
     const {count, area} = countRampPixels(png, box, exclude);
     const out = {
@@ -197,6 +203,7 @@ async function main() {
       mode: ready?.mode,
       rampPixels: count,
       warnings,
+      scanlineWarnings,
       mapPixels: area,
       elapsedMs: Date.now() - started,
       ...(consoleErrors.length ? {consoleErrors} : {}),

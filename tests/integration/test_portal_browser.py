@@ -73,3 +73,9 @@ def test_portal_draws_trajectories_in_chromium(portal, finished_job, tmp_path):
     assert result["tracks"] == job["track_count"]
     # the info card lists the warnings the worker stored with the job
     assert result["warnings"] == len(job["summary"]["warnings"])
+    # ... and marks each listed scanline (those with tracks) that a warning names
+    fc = httpx.get(f"{portal}/api/v1/tracks", params={"job": job["id"]}, timeout=30).json()
+    listed = {f["properties"]["scanline_id"] for f in fc["features"]}
+    named = {w["scanline_id"] for w in job["summary"]["warnings"]}
+    assert named & listed, "the demo scene's far approaches are coarse and have tracks"
+    assert result["scanlineWarnings"] == len(named & listed)

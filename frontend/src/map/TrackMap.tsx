@@ -86,6 +86,12 @@ export function TrackMap({set, job}: TrackMapProps) {
   const [time, setTime] = useState(t0);
   const stats = useMemo(() => scanlineStats(set.rows), [set]);
   const warnings = useMemo(() => summaryWarnings(job.summary), [job.summary]);
+  const warned = useMemo(() => {
+    const by = new Map<string, string[]>();
+    for (const w of warnings)
+      if (w.scanline) by.set(w.scanline, [...(by.get(w.scanline) ?? []), w.message]);
+    return by;
+  }, [warnings]);
   const [showScanlines, setShowScanlines] = useState(() => stats.length <= 6);
   // a few warnings are shown at once; a longer list waits behind its toggle
   const [showWarnings, setShowWarnings] = useState(() => warnings.length <= 2);
@@ -322,7 +328,21 @@ export function TrackMap({set, job}: TrackMapProps) {
                   data-testid="scanline-toggle"
                 >
                   <span className="scanline__check" aria-hidden="true" />
-                  <span className="scanline__name">{s.id || '—'}</span>
+                  <span className="scanline__name">
+                    {s.id || '—'}
+                    {warned.has(s.id) ? (
+                      <span
+                        className="scanline__warn"
+                        title={warned.get(s.id)?.join('\n')}
+                        role="img"
+                        aria-label="has warnings"
+                        data-testid="scanline-warning"
+                      >
+                        {' '}
+                        ⚠
+                      </span>
+                    ) : null}
+                  </span>
                   <span className="scanline__n mono">{s.count}</span>
                   <span className="scanline__v mono">{formatSpeed(s.meanSpeed, unit.label)}</span>
                 </button>
