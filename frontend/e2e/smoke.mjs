@@ -193,6 +193,10 @@ async function main() {
       await list.click();
     }
     const scanlineWarnings = await page.locator('[data-testid="scanline-warning"]').count();
+    // the counts download link serves the job's count table
+    const countsHref = await page.locator('[data-testid="download-counts"]').getAttribute('href');
+    const countsRes = countsHref ? await page.request.get(new URL(countsHref, URL_).href) : null;
+    const countsHeader = countsRes?.ok() ? (await countsRes.text()).split('\n')[0] : null;
     const png = PNG.sync.read(buffer);
     const {count, area} = countRampPixels(png, box, exclude);
     const out = {
@@ -204,6 +208,7 @@ async function main() {
       rampPixels: count,
       warnings,
       scanlineWarnings,
+      countsHeader,
       mapPixels: area,
       elapsedMs: Date.now() - started,
       ...(consoleErrors.length ? {consoleErrors} : {}),

@@ -77,6 +77,52 @@ def test_tracks_are_georeferenced_geojson_in_postgis(api_client, finished_job, d
     assert all(p["lon"] is not None and p["speed_mps"] is not None for p in pts)
 
 
+def test_counts_per_scanline_and_interval(api_client, finished_job, demo_scene):
+    import json
+    import math
+
+    job, _ = finished_job
+    bin_s = 10.0
+    res = api_client.get(f"/api/v1/counts?job={job['id']}&bin_s={bin_s}")
+    assert res.status_code == 200, res.text
+    body = res.json()
+    duration = job["summary"]["frames"] / job["summary"]["fps"]
+    assert body["duration_s"] == pytest.approx(duration)
+    n_bins = math.ceil(duration / bin_s)
+    rows = body["rows"]
+    # every scanline of the upload, in its order, zeros included
+    ids = [s["id"] for s in json.loads((demo_scene / "scanlines.json").read_text())["scanlines"]]
+    assert [r["scanline_id"] for r in rows[::n_bins]] == ids
+    assert len(rows) == len(ids) * n_bins
+    # each stored track once, in the interval holding its last time on the scanline
+    feats = api_client.get(f"/api/v1/tracks?job={job['id']}").json()["features"]
+    expect: dict[tuple[str, int], int] = {}
+    for f in feats:
+        k = min(n_bins - 1, math.floor(f["properties"]["t_end"] / bin_s))
+        key = (f["properties"]["scanline_id"], k)
+        expect[key] = expect.get(key, 0) + 1
+    got = {(r["scanline_id"], round(r["bin_start_s"] / bin_s)): r["vehicles"] for r in rows}
+    assert {k: v for k, v in got.items() if v} == expect
+    assert sum(got.values()) == job["track_count"]
+    assert rows[n_bins - 1]["bin_end_s"] == pytest.approx(duration)
+    # the same as CSV, with simt process's columns
+    csv_res = api_client.get(f"/api/v1/counts.csv?job={job['id']}&bin_s={bin_s}")
+    assert csv_res.status_code == 200 and csv_res.headers["content-type"].startswith("text/csv")
+    lines = csv_res.text.strip().splitlines()
+    assert lines[0] == "scanline_id,movement,bin_start_s,bin_end_s,vehicles"
+    assert [int(x.rsplit(",", 1)[1]) for x in lines[1:]] == [r["vehicles"] for r in rows]
+    # default: 15-minute intervals, one per scanline for a 40 s clip
+    whole = api_client.get(f"/api/v1/counts?job={job['id']}").json()
+    assert [r["vehicles"] for r in whole["rows"]] == [
+        sum(r["vehicles"] for r in rows if r["scanline_id"] == i) for i in ids
+    ]
+    # bad input: a clear 4xx
+    assert api_client.get(f"/api/v1/counts?job={job['id']}&bin_s=0").status_code == 422
+    assert api_client.get(f"/api/v1/counts?job={job['id']}&bin_s=abc").status_code == 422
+    missing = api_client.get("/api/v1/counts?job=00000000-0000-4000-8000-000000000000")
+    assert missing.status_code == 404
+
+
 def test_raw_video_is_purged_after_processing(finished_job):
     from simt_api.db import session_scope
     from simt_api.models import VideoSource
@@ -102,6 +148,9 @@ def test_bad_video_fails_with_a_clear_reason(api_client, worker, tmp_path):
     assert job["state"] == "failed"
     assert job["error"] and "video" in job["error"].lower()
     assert job["track_count"] == 0
+    # no counts for a job that did not succeed: 409 with the reason
+    res = api_client.get(f"/api/v1/counts?job={job['id']}")
+    assert res.status_code == 409 and "failed" in res.text
 
 
 def test_killed_worker_job_is_retried_to_success_without_duplicates(

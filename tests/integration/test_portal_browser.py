@@ -79,3 +79,5 @@ def test_portal_draws_trajectories_in_chromium(portal, finished_job, tmp_path):
     named = {w["scanline_id"] for w in job["summary"]["warnings"]}
     assert named & listed, "the demo scene's far approaches are coarse and have tracks"
     assert result["scanlineWarnings"] == len(named & listed)
+    # the Counts link downloads the job's count table
+    assert result["countsHeader"] == "scanline_id,movement,bin_start_s,bin_end_s,vehicles"

@@ -277,6 +277,15 @@ export function TrackMap({set, job}: TrackMapProps) {
           >
             Download CSV
           </a>
+          <a
+            className="mapinfo__download"
+            href={`/api/v1/counts.csv?job=${encodeURIComponent(jobId)}`}
+            download
+            title="Vehicles per scanline and 15-minute interval"
+            data-testid="download-counts"
+          >
+            Counts CSV
+          </a>
         </div>
         {warnings.length ? (
           <button

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import csv
 import json
+import math
 from fractions import Fraction
 from pathlib import Path
 from typing import Any
@@ -134,6 +135,35 @@ def test_cli_writes_outputs(clip: tuple[Path, Path], tmp_path: Path) -> None:
     assert summary["scanlines"][0]["vehicle_count"] == len(VEHICLES)
     assert summary["processing_s"] > 0
     assert (out / "stmaps" / "EB.png").stat().st_size > 100
+    # counts.csv: every vehicle once, in the interval holding its last time on the scanline
+    counts = list(csv.DictReader((out / "counts.csv").open()))
+    assert [c["scanline_id"] for c in counts] == ["EB"]  # one 15-minute interval
+    assert int(counts[0]["vehicles"]) == len(VEHICLES)
+    assert float(counts[0]["bin_end_s"]) == pytest.approx(N / FPS, abs=1e-3)
+    fine = tmp_path / "fine"
+    args = _parser().parse_args(
+        ["process", str(video), "--scanlines", str(sl), "--out", str(fine), "--no-stmaps",
+         "--bin-s", "1"]
+    )  # fmt: skip
+    assert args.handler(args) == 0
+    per = list(csv.DictReader((fine / "counts.csv").open()))
+    assert len(per) == math.ceil(N / FPS)
+    last: dict[str, float] = {}
+    for r in rows:
+        last[r["track_id"]] = max(last.get(r["track_id"], 0.0), float(r["time_s"]))
+    expect = [sum(1 for t in last.values() if math.floor(t) == k) for k in range(len(per))]
+    assert [int(c["vehicles"]) for c in per] == expect
+
+
+def test_cli_refuses_a_bad_interval(clip: tuple[Path, Path], tmp_path: Path,
+                                     capsys: pytest.CaptureFixture[str]) -> None:  # fmt: skip
+    video, sl = clip
+    for bad in ("0", "-5", "abc"):
+        with pytest.raises(SystemExit) as exc:
+            _parser().parse_args(["process", str(video), "--scanlines", str(sl), "--out",
+                                  str(tmp_path / "o"), "--bin-s", bad])  # fmt: skip
+        assert exc.value.code == 2
+        assert "--bin-s" in capsys.readouterr().err
 
 
 @pytest.mark.parametrize(

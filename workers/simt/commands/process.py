@@ -1,7 +1,8 @@
 """``simt process VIDEO --scanlines SCANLINES.json --out DIR [--calibration CALIB.json]``.
 
-Writes ``DIR/trajectories.csv`` (one row per vehicle per frame), ``DIR/summary.json`` and
-``DIR/stmaps/<scanline id>.png`` (STmaps with the trajectories drawn).
+Writes ``DIR/trajectories.csv`` (one row per vehicle per frame), ``DIR/summary.json``,
+``DIR/counts.csv`` (vehicles per scanline and interval) and ``DIR/stmaps/<scanline id>.png``
+(STmaps with the trajectories drawn).
 """
 
 from __future__ import annotations
@@ -36,6 +37,14 @@ def register(sub: Any) -> None:
     p.add_argument("--no-stmaps", action="store_true", help="do not write STmap pictures")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument(
+        "--bin-s",
+        type=_seconds,
+        default=900.0,
+        metavar="SECONDS",
+        help="interval of DIR/counts.csv, vehicles per scanline and interval (default 900: "
+        "15 minutes)",
+    )
+    p.add_argument(
         "--decode-ahead",
         type=_frames,
         default=0,
@@ -56,6 +65,16 @@ def _frames(text: str) -> int:
     return n
 
 
+def _seconds(text: str) -> float:
+    try:
+        x = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number of seconds, got {text!r}") from None
+    if not (x > 0 and math.isfinite(x)):
+        raise argparse.ArgumentTypeError(f"must be a positive number of seconds, got {text}")
+    return x
+
+
 def _load_json(path: Path, what: str) -> Any:
     try:
         return json.loads(path.read_text(encoding="utf-8"))
@@ -70,6 +89,26 @@ def _resolution(mpp: tuple[float, float] | None) -> dict[str, float]:
     if mpp is None:
         return {}
     return {"entry_m_per_px": round(mpp[0], 4), "exit_m_per_px": round(mpp[1], 4)}
+
+
+def _write_counts(path: Path, res: Any, scanlines: list[Any], bin_s: float) -> None:
+    """``counts.csv``: vehicles per scanline and interval (:mod:`pipeline.counts`)."""
+    from pipeline.counts import COUNT_COLUMNS, interval_counts
+
+    rows = interval_counts(
+        [(s.id, s.movement) for s in scanlines],
+        [(t.scanline_id, float(t.time_s[-1])) for t in res.tracks if len(t.time_s)],
+        res.frames / res.fps if res.fps else 0.0,
+        bin_s,
+    )
+    tmp = path.with_suffix(".csv.tmp")
+    with tmp.open("w", newline="", encoding="utf-8") as fh:
+        wr = csv.writer(fh, lineterminator="\n")
+        wr.writerow(COUNT_COLUMNS)
+        for r in rows:
+            wr.writerow([r.scanline_id, r.movement or "", f"{r.bin_start_s:.3f}",
+                         f"{r.bin_end_s:.3f}", r.vehicles])  # fmt: skip
+    tmp.replace(path)
 
 
 def _fmt(x: float) -> str:
@@ -252,6 +291,7 @@ def _run(args: argparse.Namespace) -> int:
         "warnings": res.warnings,
     }
     (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n", encoding="utf-8")
+    _write_counts(out / "counts.csv", res, scanlines, args.bin_s)
     print(
         f"simt process: {summary['vehicle_count']} vehicles on {len(scanlines)} scanlines, "
         f"{res.frames} frames in {res.processing_s:.1f} s → {out}",

@@ -1,0 +1,89 @@
+"""Vehicle counts per scanline and time interval of a finished job (a turning-movement count).
+
+The rule is ``simt process``'s ``counts.csv`` (``pipeline.counts``): a vehicle counts once, in
+the interval holding its last time on the scanline; every scanline of the job gets a row for
+every interval, zeros included. Here the grouping runs in PostGIS on the stored tracks.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import math
+import uuid
+from typing import Any
+
+from sqlalchemy import func, select
+from sqlalchemy.orm import Session
+
+from simt_api.errors import Conflict
+from simt_api.models import Job, JobState, Track
+from simt_api.services import jobs as jobs_service
+
+COUNT_COLUMNS = ("scanline_id", "movement", "bin_start_s", "bin_end_s", "vehicles")
+
+
+def _scanlines(job: Job, names: list[str]) -> list[tuple[str, str | None]]:
+    """The job's scanlines in upload order (from its parameters), then any other track's."""
+    doc = (job.params or {}).get("scanlines") or {}
+    items = doc.get("scanlines", []) if isinstance(doc, dict) else []
+    out: dict[str, str | None] = {}
+    for s in items:
+        if isinstance(s, dict) and isinstance(s.get("id"), str):
+            mv = s.get("movement")
+            out.setdefault(s["id"], mv if isinstance(mv, str) else None)
+    for n in names:
+        out.setdefault(n, None)
+    return list(out.items())
+
+
+def job_counts(db: Session, job_id: uuid.UUID, bin_s: float) -> dict[str, Any]:
+    """``{job, bin_s, duration_s, rows: [{scanline_id, movement, bin_start_s, bin_end_s, vehicles}]}``.
+
+    Raises
+    ------
+    NotFound
+        No such job.
+    Conflict
+        The job has not succeeded (its tracks are not final).
+    """
+    job = jobs_service.get(db, job_id)
+    if job.state != JobState.succeeded:
+        raise Conflict(
+            f"job {job_id} has not succeeded (state {job.state.value}): it has no counts yet"
+        )
+    summary = job.summary or {}
+    fps = float(summary.get("fps") or 0.0)
+    duration = float(summary.get("frames") or 0) / fps if fps > 0 else 0.0
+    n_bins = max(1, math.ceil(duration / bin_s - 1e-9))
+    k = func.least(func.greatest(func.floor(Track.t_end / bin_s), 0), n_bins - 1)
+    grouped = db.execute(
+        select(Track.scanline_name, k.label("k"), func.count())
+        .where(Track.job_id == job_id)
+        .group_by(Track.scanline_name, "k")
+    ).all()
+    counts = {(name, int(b)): int(n) for name, b, n in grouped}
+    scanlines = _scanlines(job, sorted({name for name, _ in counts}))
+    rows = [
+        {
+            "scanline_id": sid,
+            "movement": movement,
+            "bin_start_s": b * bin_s,
+            "bin_end_s": min((b + 1) * bin_s, duration) if duration > 0 else bin_s,
+            "vehicles": counts.get((sid, b), 0),
+        }
+        for sid, movement in scanlines
+        for b in range(n_bins)
+    ]
+    return {"job": str(job_id), "bin_s": bin_s, "duration_s": duration, "rows": rows}
+
+
+def counts_csv(result: dict[str, Any]) -> str:
+    """The rows of :func:`job_counts` as ``counts.csv`` text (the columns of ``simt process``)."""
+    buf = io.StringIO()
+    wr = csv.writer(buf, lineterminator="\n")
+    wr.writerow(COUNT_COLUMNS)
+    for r in result["rows"]:
+        wr.writerow([r["scanline_id"], r["movement"] or "", f"{r['bin_start_s']:.3f}",
+                     f"{r['bin_end_s']:.3f}", r["vehicles"]])  # fmt: skip
+    return buf.getvalue()
