@@ -92,6 +92,9 @@ class ProcessResult:
     #: what the user should know about the scanlines (also logged): drawn against the traffic,
     #: first point too coarse; ``{"scanline_id", "code", "message"}`` each
     warnings: list[dict[str, str]] = field(default_factory=list)
+    #: why reading ended before the video did: ``max_frames``, ``stopped``, or ``stream_error``
+    #: (a stream broke off; the frames before are used); None: at its end
+    stopped: str | None = None
 
 
 def _count(tracks: list[TrackResult], scanlines: list[Scanline]) -> dict[str, int]:
@@ -115,8 +118,10 @@ def process_video(
     progress: ProgressFn | None = None,
     stmap_sink: StmapSink | None = None,
     decode_ahead: int = 0,
+    max_frames: int | None = None,
+    stop: Callable[[], bool] | None = None,
 ) -> ProcessResult:
-    """Extract vehicle trajectories along scanlines from a video file.
+    """Extract vehicle trajectories along scanlines from a video file or stream.
 
     Parameters
     ----------
@@ -141,6 +146,12 @@ def process_video(
         analysed (0: decode and analyse in turn). It overlaps the analysis of long videos
         with decoding, at the price of the decoder's working memory during the analysis
         (+25 MB peak on a 20-minute 2.7K video; see bench/README.md).
+    max_frames : int, optional
+        Stop reading after this many frames (a live stream has no end of its own).
+    stop : callable () -> bool, optional
+        Asked after every frame; when it returns True reading stops (Ctrl-C on a stream).
+        Either way the frames read so far are analysed as a whole clip and
+        :attr:`ProcessResult.stopped` says why it ended early.
 
     Returns
     -------
@@ -177,17 +188,33 @@ def process_video(
             reader.expected_frames or None,
             camera=camera,
         )
-        expected = max(reader.expected_frames, 1)
+        known = reader.expected_frames
+        if max_frames is not None:
+            known = min(known, max_frames) if known else max_frames
+        expected = max(known, 1)
         report(0.0, "decode")
         step = max(1, round(fps))  # progress about once per second of video
         samples_iter = reader.iter_samples(
             engine.pixel_uv, prefetch=max(0, decode_ahead), chroma=engine.channels == 2
         )
+        stopped: str | None = None
         for n, samples in enumerate(samples_iter, start=1):
             analysed = engine.push(samples)
             if analysed or n % step == 0:
-                report(0.9 * min(n / expected, 1.0), "decode")
-        frames = reader.frames_read
+                report(0.9 * min(n / expected, 1.0) if known else 0.0, "decode")
+            if max_frames is not None and n >= max_frames:
+                stopped = "max_frames"
+                break
+            if stop is not None and stop():
+                stopped = "stopped"
+                break
+        # a stop mid-stream: end the decoder (and its thread) before the container closes
+        close = getattr(samples_iter, "close", None)
+        if close is not None:
+            close()
+        if stopped is None and reader.stream_error is not None:
+            stopped = "stream_error"
+        frames = engine.frames  # pushed (a prefetching decoder may have read a few more)
         width, height = reader.width, reader.height
     report(0.9, "extract")
     etracks = engine.finish()
@@ -233,6 +260,7 @@ def process_video(
         direction=direction,
         resolution=resolution,
         warnings=warnings,
+        stopped=stopped,
     )
 
 

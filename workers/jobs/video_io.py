@@ -10,6 +10,7 @@ with ``thread_type="AUTO"`` (frame + slice threads), which on H.264 reaches the 
 from __future__ import annotations
 
 import logging
+import re
 from collections.abc import Iterator
 from fractions import Fraction
 from pathlib import Path
@@ -48,17 +49,38 @@ _CHROMA_SEMI = {"nv12": (0, 1), "nv21": (1, 0), "nv16": (0, 1)}
 #: a stream that ends before this fraction of its announced frames is reported truncated
 TRUNCATION_FRACTION = 0.9
 
+_URL = re.compile(r"^[A-Za-z][A-Za-z0-9+.-]*://")
+
+
+def is_stream(source: Path | str) -> bool:
+    """Is ``source`` a stream (``rtsp://…``, ``tcp://…``, ``http://…``, ``-`` for stdin)?"""
+    text = str(source)
+    return text == "-" or bool(_URL.match(text))
+
+
+def stream_name(source: Path | str) -> str:
+    """``source`` fit for logs and outputs: a URL without its user and password."""
+    text = str(source)
+    return re.sub(r"^([A-Za-z][A-Za-z0-9+.-]*://)[^/@]*@", r"\1", text) if is_stream(text) else text
+
 
 class VideoReader:
-    """Open a video file and stream scanline samples of its luma plane.
+    """Open a video file or stream and stream scanline samples of its luma plane.
 
     Parameters
     ----------
-    path : Path
-        Video file.
+    path : Path or str
+        Video file, or a stream: a URL (``rtsp://``, ``tcp://``, ``udp://``, ``http://``, …)
+        or ``-`` for standard input (e.g. ``ffmpeg … -f mpegts - | simt process - …``).
+    timeout_s : float
+        A stream that sends nothing for this long (or cannot be opened within it) is an error.
 
     Attributes
     ----------
+    stream : bool
+        The source is a stream: no frame count is known, and its end is not checked against one.
+    name : str
+        The file name, or the URL without its credentials (for messages and outputs).
     fps : float
         Average frame rate (frames per second).
     width, height : int
@@ -74,19 +96,34 @@ class VideoReader:
         If the file is missing, cannot be opened or has no decodable video stream.
     """
 
-    def __init__(self, path: Path | str) -> None:
-        self.path = Path(path)
-        if not self.path.is_file():
-            raise VideoError(f"video file not found: {self.path}")
-        if self.path.stat().st_size == 0:
-            raise VideoError(f"video file is empty: {self.path}")
-        try:
-            self._container: Any = av.open(str(self.path), mode="r")
-        except (av.error.FFmpegError, OSError, ValueError) as exc:
-            raise VideoError(f"cannot open video {self.path.name}: {exc}") from exc
+    def __init__(self, path: Path | str, *, timeout_s: float = 10.0) -> None:
+        self.stream = is_stream(path)
+        self.path = Path(path) if not self.stream else Path(stream_name(path))
+        #: the name in messages: the file name, or the URL without credentials
+        self.name = self.path.name if not self.stream else stream_name(path)
+        if self.stream:
+            # a live source: no size to check, no frame count; give up on a silent one
+            target = "pipe:0" if str(path) == "-" else str(path)
+            options = {"rw_timeout": str(round(timeout_s * 1e6))}
+            if target.startswith(("rtsp://", "rtsps://")):
+                options["rtsp_transport"] = "tcp"
+            try:
+                self._container: Any = av.open(target, mode="r", options=options,
+                                               timeout=timeout_s)  # fmt: skip
+            except (av.error.FFmpegError, OSError, ValueError) as exc:
+                raise VideoError(f"cannot open stream {self.name}: {exc}") from exc
+        else:
+            if not self.path.is_file():
+                raise VideoError(f"video file not found: {self.path}")
+            if self.path.stat().st_size == 0:
+                raise VideoError(f"video file is empty: {self.path}")
+            try:
+                self._container = av.open(str(self.path), mode="r")
+            except (av.error.FFmpegError, OSError, ValueError) as exc:
+                raise VideoError(f"cannot open video {self.name}: {exc}") from exc
         if not self._container.streams.video:
             self._container.close()
-            raise VideoError(f"no video stream in {self.path.name}")
+            raise VideoError(f"no video stream in {self.name}")
         st = self._container.streams.video[0]
         st.thread_type = "AUTO"
         self._stream = st
@@ -95,12 +132,12 @@ class VideoReader:
         self.height = int(cc.height or st.height or 0)
         if self.width <= 0 or self.height <= 0:
             self._container.close()
-            raise VideoError(f"video {self.path.name} has no frame size (corrupt header?)")
+            raise VideoError(f"video {self.name} has no frame size (corrupt header?)")
         rate = st.average_rate or st.guessed_rate or st.base_rate
         self.fps = float(rate) if rate else 0.0
         if not np.isfinite(self.fps) or self.fps <= 0:
             self.fps = 30.0
-            log.warning("video %s has no frame rate; assuming 30 fps", self.path.name)
+            log.warning("video %s has no frame rate; assuming 30 fps", self.name)
         n = int(st.frames or 0)
         if n <= 0:
             dur: float | None = None
@@ -112,6 +149,8 @@ class VideoReader:
         self.expected_frames = max(n, 0)
         self.codec = str(cc.name)
         self.frames_read = 0
+        #: a stream that broke off after some frames: the error (those frames are still used)
+        self.stream_error: str | None = None
 
     # -- context manager -------------------------------------------------------------------
     def __enter__(self) -> VideoReader:
@@ -137,20 +176,26 @@ class VideoReader:
         try:
             yield from self._container.decode(self._stream)
         except av.error.FFmpegError as exc:
+            if self.stream and self.frames_read > 0:
+                # a live source that breaks off (network, camera restart): what came is kept
+                self.stream_error = str(exc)
+                log.warning("stream %s broke off after frame %d: %s", self.name,
+                            self.frames_read, exc)  # fmt: skip
+                return
             if self.frames_read == 0:
-                raise VideoError(f"cannot decode video {self.path.name}: {exc}") from exc
+                raise VideoError(f"cannot decode video {self.name}: {exc}") from exc
             raise VideoError(
-                f"video {self.path.name} is truncated or corrupt after frame "
+                f"video {self.name} is truncated or corrupt after frame "
                 f"{self.frames_read}: {exc}"
             ) from exc
 
     def _check_end(self) -> None:
         if self.frames_read == 0:
-            raise VideoError(f"video {self.path.name} contains no decodable frames")
+            raise VideoError(f"video {self.name} contains no decodable frames")
         exp = self.expected_frames
         if exp > 10 and self.frames_read < TRUNCATION_FRACTION * exp:
             raise VideoError(
-                f"video {self.path.name} is truncated: decoded {self.frames_read} of "
+                f"video {self.name} is truncated: decoded {self.frames_read} of "
                 f"{exp} announced frames"
             )
 

@@ -6,6 +6,7 @@ import argparse
 import csv
 import json
 import math
+import sys
 from fractions import Fraction
 from pathlib import Path
 from typing import Any
@@ -198,3 +199,50 @@ def test_cli_bad_input_exit_code(
     if extra:
         assert ("windw_s" if case == "unknown_param" else "window_s must be >= 5") in err
     assert not (tmp_path / "o" / "trajectories.csv").exists()
+
+
+def test_process_video_stops_when_asked(clip: tuple[Path, Path]) -> None:
+    video, sl = clip
+    scan = parse_scanlines(json.loads(sl.read_text()))
+    seen = []
+
+    def stop() -> bool:
+        seen.append(1)
+        return len(seen) >= 60
+
+    res = process_video(video, scan, stop=stop)
+    assert res.stopped == "stopped" and res.frames == 60
+    assert all(int(t.frame.max()) < 60 for t in res.tracks)
+    capped = process_video(video, scan, max_frames=90)
+    assert capped.stopped == "max_frames" and capped.frames == 90
+    whole = process_video(video, scan)
+    assert whole.stopped is None and whole.frames == N
+
+
+def test_cli_reads_a_stream_from_stdin_up_to_max_seconds(clip: tuple[Path, Path], tmp_path: Path) -> None:
+    import shutil
+    import subprocess
+
+    if shutil.which("ffmpeg") is None:
+        pytest.fail("ffmpeg is needed (installed by .ci/run / make test)")
+    video, sl = clip
+    out = tmp_path / "live"
+    ff = subprocess.Popen(
+        ["ffmpeg", "-loglevel", "error", "-i", str(video), "-c", "copy", "-f", "mpegts", "-"],
+        stdout=subprocess.PIPE,
+    )  # fmt: skip
+    assert ff.stdout is not None
+    r = subprocess.run(
+        [sys.executable, "-m", "simt", "process", "-", "--scanlines", str(sl), "--out", str(out),
+         "--quiet", "--no-stmaps", "--max-seconds", "4"],
+        stdin=ff.stdout, capture_output=True, text=True, timeout=120, check=False,
+    )  # fmt: skip
+    ff.stdout.close()
+    ff.wait(timeout=30)
+    assert r.returncode == 0, r.stderr
+    assert "stopped at --max-seconds" in r.stderr
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["stream"] is True and summary["video"] == "-"
+    assert summary["stopped"] == "max_frames" and summary["frames"] == 4 * FPS
+    # the two vehicles that entered in the first 4 s are there
+    assert summary["vehicle_count"] == sum(1 for t0, *_ in VEHICLES if t0 < 4 * FPS)

@@ -166,3 +166,66 @@ def test_chroma_sampler_reads_planar_and_interleaved_chroma(fmt: str) -> None:
     sampler.sample(frame, out)
     assert out[:2].min() >= 60  # inside the blue patch
     assert out[2:].max() <= 6  # grey, and two pixels left and right of the patch
+
+
+def test_stream_sources_are_recognised_and_named_without_credentials() -> None:
+    from jobs.video_io import is_stream, stream_name
+
+    for s in ("rtsp://cam/1", "tcp://127.0.0.1:9000", "udp://@:1234", "https://x/y.mp4", "-"):
+        assert is_stream(s)
+    for s in ("clip.mp4", "/data/rtsp.mp4", Path("a/b.mkv"), "C:/video.mp4"):
+        assert not is_stream(s)
+    assert stream_name("rtsp://admin:secret@10.0.0.5:554/ch1") == "rtsp://10.0.0.5:554/ch1"
+    assert stream_name("tcp://127.0.0.1:9000") == "tcp://127.0.0.1:9000"
+    assert stream_name("clip.mp4") == "clip.mp4"
+
+
+def _serve_tcp(video: Path) -> tuple[str, Any]:
+    """ffmpeg serving ``video`` as an MPEG-TS stream on a local TCP port (one client)."""
+    import shutil
+    import subprocess
+
+    from services import free_port
+
+    if shutil.which("ffmpeg") is None:
+        pytest.fail("ffmpeg is needed (installed by .ci/run / make test)")
+    url = f"tcp://127.0.0.1:{free_port()}"
+    proc = subprocess.Popen(
+        ["ffmpeg", "-loglevel", "error", "-i", str(video), "-c", "copy", "-f", "mpegts",
+         f"{url}?listen=1"],
+        stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+    )  # fmt: skip
+    return url, proc
+
+
+def test_a_tcp_stream_gives_the_files_samples(ramp_video: Path) -> None:
+    import time
+
+    uv = np.array([[5, 5], [70, 15], [90, 60]])
+    with VideoReader(ramp_video) as r:
+        want = np.stack(list(r.iter_samples(uv)))
+    url, proc = _serve_tcp(ramp_video)
+    try:
+        for _ in range(50):  # until ffmpeg listens
+            try:
+                reader = VideoReader(url, timeout_s=5)
+                break
+            except VideoError:
+                time.sleep(0.1)
+        else:
+            pytest.fail(f"cannot connect to {url}: {proc.stderr.read() if proc.stderr else ''}")
+        with reader:
+            assert reader.stream and reader.expected_frames == 0
+            assert (reader.width, reader.height) == (96, 64)
+            got = np.stack(list(reader.iter_samples(uv)))
+            assert reader.stream_error is None
+    finally:
+        proc.wait(timeout=30)
+    assert np.array_equal(got, want)
+
+
+def test_an_unreachable_stream_is_a_clear_error() -> None:
+    from services import free_port
+
+    with pytest.raises(VideoError, match="cannot open stream tcp://127.0.0.1"):
+        VideoReader(f"tcp://127.0.0.1:{free_port()}", timeout_s=2)

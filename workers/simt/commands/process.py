@@ -8,11 +8,15 @@ Writes ``DIR/trajectories.csv`` (one row per vehicle per frame), ``DIR/summary.j
 from __future__ import annotations
 
 import argparse
+import contextlib
 import csv
 import json
 import math
 import shutil
+import signal
 import sys
+import threading
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
@@ -29,13 +33,25 @@ def register(sub: Any) -> None:
         help="extract vehicle trajectories along scanlines from a video (no server needed)",
         description="Scanline (STmap) trajectory extraction: one decode pass for all scanlines.",
     )
-    p.add_argument("video", type=Path, help="video file (H.264, HEVC, ...)")
+    p.add_argument(
+        "video",
+        help="video file (H.264, HEVC, ...), or a stream: a URL (rtsp://, tcp://, udp://, "
+        "http://, ...) or - for standard input",
+    )
     p.add_argument("--scanlines", type=Path, required=True, help="SCANLINES.json")
     p.add_argument("--out", type=Path, required=True, help="output directory")
     p.add_argument("--calibration", type=Path, help="CALIB.json: adds world columns")
     p.add_argument("--params", type=Path, help="JSON file with EngineParams overrides")
     p.add_argument("--no-stmaps", action="store_true", help="do not write STmap pictures")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument(
+        "--max-seconds",
+        type=_seconds,
+        default=None,
+        metavar="SECONDS",
+        help="stop reading after this much video (a live stream has no end); Ctrl-C also "
+        "stops reading, and the frames read so far are processed",
+    )
     p.add_argument(
         "--bin-s",
         type=_seconds,
@@ -63,6 +79,29 @@ def _frames(text: str) -> int:
     if n < 0:
         raise argparse.ArgumentTypeError(f"must be 0 or more, got {n}")
     return n
+
+
+@contextlib.contextmanager
+def _stop_on_interrupt() -> Iterator[Callable[[], bool]]:
+    """While processing, the first Ctrl-C stops reading (the frames read so far are still
+    analysed and written); a second one aborts as usual."""
+    flag = threading.Event()
+    if threading.current_thread() is not threading.main_thread():
+        yield flag.is_set
+        return
+
+    def handler(signum: int, frame: Any) -> None:
+        if flag.is_set():
+            raise KeyboardInterrupt
+        flag.set()
+        print("\nsimt process: stopping; the frames read so far are processed "
+              "(Ctrl-C again to abort)", file=sys.stderr)  # fmt: skip
+
+    previous = signal.signal(signal.SIGINT, handler)
+    try:
+        yield flag.is_set
+    finally:
+        signal.signal(signal.SIGINT, previous)
 
 
 def _seconds(text: str) -> float:
@@ -143,13 +182,14 @@ def _run(args: argparse.Namespace) -> int:
     import cv2
 
     from jobs.process import process_video, vehicle_counts
-    from jobs.video_io import VideoReader
+    from jobs.video_io import VideoReader, is_stream, stream_name
     from pipeline.config import EngineParams
     from pipeline.errors import SimtError
     from pipeline.scanline import parse_scanlines
 
-    video: Path = args.video
-    if not video.is_file():
+    source: str = str(args.video)
+    video = Path(source)
+    if not is_stream(source) and not video.is_file():
         print(f"simt process: video file not found: {video}", file=sys.stderr)
         return 2
     sl_obj = _load_json(args.scanlines, "scanlines")
@@ -164,7 +204,7 @@ def _run(args: argparse.Namespace) -> int:
     reader: VideoReader | None = None
     try:
         # opened once: the frame size checks the scanlines, then the same reader decodes
-        reader = VideoReader(video)
+        reader = VideoReader(source)
         scanlines = parse_scanlines(sl_obj, frame_size=(reader.width, reader.height))
         out.mkdir(parents=True, exist_ok=True)
         stdir = out / "stmaps"
@@ -210,16 +250,20 @@ def _run(args: argparse.Namespace) -> int:
     def sink(sid: str, img: np.ndarray) -> None:
         cv2.imwrite(str(stdir / f"{sid}.png"), img, png)
 
+    max_frames = math.ceil(args.max_seconds * reader.fps) if args.max_seconds else None
     try:
-        res = process_video(
-            reader,
-            scanlines,
-            calibration=calib,
-            params=params,
-            progress=progress,
-            stmap_sink=None if args.no_stmaps else sink,
-            decode_ahead=args.decode_ahead,
-        )
+        with _stop_on_interrupt() as stop:
+            res = process_video(
+                reader,
+                scanlines,
+                calibration=calib,
+                params=params,
+                progress=progress,
+                stmap_sink=None if args.no_stmaps else sink,
+                decode_ahead=args.decode_ahead,
+                max_frames=max_frames,
+                stop=stop,
+            )
     except SimtError as exc:
         if bar is not None:
             bar.close()
@@ -262,7 +306,11 @@ def _run(args: argparse.Namespace) -> int:
     tmp.replace(out / "trajectories.csv")
     counts = vehicle_counts(res, scanlines)
     summary = {
-        "video": str(video),
+        "video": stream_name(source),
+        "stream": is_stream(source),
+        # why reading ended early: "max_frames" (--max-seconds), "stopped" (Ctrl-C) or
+        # "stream_error" (a stream broke off; the frames before it are used)
+        "stopped": res.stopped,
         "frames": res.frames,
         "fps": res.fps,
         "width": res.width,
@@ -294,7 +342,12 @@ def _run(args: argparse.Namespace) -> int:
     _write_counts(out / "counts.csv", res, scanlines, args.bin_s)
     print(
         f"simt process: {summary['vehicle_count']} vehicles on {len(scanlines)} scanlines, "
-        f"{res.frames} frames in {res.processing_s:.1f} s → {out}",
+        f"{res.frames} frames in {res.processing_s:.1f} s → {out}"
+        + {
+            "max_frames": " (stopped at --max-seconds)",
+            "stopped": " (stopped by Ctrl-C)",
+            "stream_error": " (the stream broke off)",
+        }.get(res.stopped or "", ""),
         file=sys.stderr,
     )
     return 0
