@@ -31,6 +31,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     api = APIRouter(prefix=API_PREFIX)
     for module in (health, sites, videos, jobs, tracks, counts):
         api.include_router(module.router)
+    api.include_router(videos.streams_router)
     app.include_router(api)
     _mount_frontend(app, settings.frontend_dist)
     return app

@@ -123,3 +123,26 @@ class Health(BaseModel):
     status: str
     db: bool
     broker: bool
+
+
+#: stream sources a worker may open (never files or pipes on the server)
+STREAM_SCHEMES = ("rtsp", "rtsps", "rtmp", "rtmps", "srt", "tcp", "udp", "rtp", "http", "https")
+
+
+class StreamIn(BaseModel):
+    """A live stream to record for ``duration_s`` and process like an uploaded video."""
+
+    url: str = Field(min_length=1, max_length=2000, description="rtsp://, srt://, tcp://, https:// …")
+    duration_s: float = Field(gt=0, le=4 * 3600, description="seconds of the stream to process")
+    scanlines: ScanlinesIn | None = None
+    calibration: dict[str, Any] | None = None
+    site_id: uuid.UUID | None = None
+    site_name: str | None = Field(default=None, max_length=200)
+    camera_name: str = Field(default="camera-1", max_length=200)
+
+    @model_validator(mode="after")
+    def _scheme(self) -> StreamIn:
+        scheme = self.url.split("://", 1)[0].lower() if "://" in self.url else ""
+        if scheme not in STREAM_SCHEMES:
+            raise ValueError(f"url must start with one of {', '.join(s + '://' for s in STREAM_SCHEMES)}")
+        return self

@@ -123,6 +123,80 @@ def test_counts_per_scanline_and_interval(api_client, finished_job, demo_scene):
     assert missing.status_code == 404
 
 
+def test_a_live_stream_is_recorded_and_processed(api_client, worker, demo_scene):
+    """A worker reads duration_s of a TCP stream (ffmpeg serving the demo clip) and processes it."""
+    import json
+    import shutil
+    import subprocess
+
+    from services import free_port
+    from simt_api.db import session_scope
+    from simt_api.models import Job, VideoSource
+
+    if shutil.which("ffmpeg") is None:
+        pytest.fail("ffmpeg is needed (installed by .ci/run / make test)")
+    port = free_port()
+    ff = subprocess.Popen(
+        ["ffmpeg", "-loglevel", "error", "-i", str(demo_scene / "video.mp4"), "-c", "copy",
+         "-f", "mpegts", f"tcp://127.0.0.1:{port}?listen=1"],
+        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+    )  # fmt: skip
+    try:
+        body = {
+            "url": f"tcp://viewer:secret@127.0.0.1:{port}",
+            "duration_s": 20,
+            "site_name": "Stream site",
+            "camera_name": "live",
+            "scanlines": json.loads((demo_scene / "scanlines.json").read_text()),
+            "calibration": json.loads((demo_scene / "camera.json").read_text()),
+        }
+        r = api_client.post("/api/v1/streams", json=body)
+        assert r.status_code == 202, r.text
+        out = r.json()
+        assert out["video"]["filename"] == f"tcp://127.0.0.1:{port}"  # no credentials shown
+        job, _ = wait_job(api_client, out["job"]["id"], until=finished, timeout=180)
+    finally:
+        ff.kill()
+        ff.wait(timeout=10)
+    assert job["state"] == "succeeded", job["error"]
+    assert job["summary"]["stopped"] == "max_frames" and job["summary"]["frames"] == 600
+    assert job["track_count"] > 0
+    n_tracks, n_points = _db_counts(job["id"])
+    assert n_tracks == job["track_count"] and n_points > 0
+    with session_scope() as db:
+        row = db.get(Job, job["id"])
+        assert row is not None and "secret" not in json.dumps(row.params)
+        video = db.get(VideoSource, job["video_id"])
+        assert video is not None and video.storage_key is None and video.frames == 600
+
+
+def test_stream_requests_are_checked(api_client, demo_scene):
+    import json
+
+    base = {"duration_s": 10, "site_name": "Stream site",
+            "scanlines": json.loads((demo_scene / "scanlines.json").read_text())}  # fmt: skip
+    for url in ("file:///etc/passwd", "/data/video.mp4", "-", "pipe:0", "concat:a|b"):
+        r = api_client.post("/api/v1/streams", json={**base, "url": url})
+        assert r.status_code == 422, (url, r.text)
+        assert "url must start with" in r.text
+    for d in (0, -5, 10 * 3600):
+        r = api_client.post("/api/v1/streams", json={**base, "url": "rtsp://cam/1", "duration_s": d})
+        assert r.status_code == 422
+
+
+def test_an_unreachable_stream_fails_with_the_reason(api_client, worker, demo_scene):
+    import json
+
+    from services import free_port
+
+    body = {"url": f"tcp://127.0.0.1:{free_port()}", "duration_s": 5, "site_name": "Stream site",
+            "scanlines": json.loads((demo_scene / "scanlines.json").read_text())}  # fmt: skip
+    r = api_client.post("/api/v1/streams", json=body)
+    assert r.status_code == 202, r.text
+    job, _ = wait_job(api_client, r.json()["job"]["id"], until=finished, timeout=120)
+    assert job["state"] == "failed" and "cannot open stream" in (job["error"] or "")
+
+
 def test_raw_video_is_purged_after_processing(finished_job):
     from simt_api.db import session_scope
     from simt_api.models import VideoSource

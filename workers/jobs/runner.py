@@ -7,6 +7,7 @@ matters lives in the job row (see :mod:`simt_api.services.jobs`).
 from __future__ import annotations
 
 import logging
+import math
 import threading
 import time
 import uuid
@@ -15,7 +16,7 @@ from typing import Any
 from pipeline.errors import SimtError
 from simt_api.config import get_settings
 from simt_api.db import session_scope
-from simt_api.models import VideoSource
+from simt_api.models import Job, VideoSource
 from simt_api.services import jobs as jobs_service
 from simt_api.services import tracks as tracks_service
 from simt_api.services import videos as videos_service
@@ -71,6 +72,15 @@ class _Progress:
         self.values.append(value)
 
 
+def _forget_credentials(job: Job) -> None:
+    """A finished stream job keeps its URL without the user and password it connected with."""
+    stream = (job.params or {}).get("stream")
+    if isinstance(stream, dict) and isinstance(stream.get("url"), str):
+        public = videos_service.public_url(stream["url"])
+        if public != stream["url"]:
+            job.params = {**job.params, "stream": {**stream, "url": public}}
+
+
 def _summary(result: Any) -> dict[str, Any]:
     counts: dict[str, int] = {}
     for tr in result.tracks:
@@ -91,6 +101,8 @@ def _summary(result: Any) -> dict[str, Any]:
             if m is not None
         },
         "warnings": list(result.warnings),
+        # why reading ended before the video did (a stream's duration_s: "max_frames")
+        "stopped": result.stopped,
     }
 
 
@@ -118,19 +130,29 @@ def run_job(job_id: uuid.UUID, *, task_id: str) -> str:
     hb = _Heartbeat(job_id, claim.lease, settings.heartbeat_every_s)
     hb.start()
     progress = _Progress(job_id, claim.lease, hb)
+    stream = claim.params.get("stream") or None
     try:
-        if path is None or camera_id is None or not path.is_file():
+        if camera_id is None or (stream is None and (path is None or not path.is_file())):
             raise SimtError("the raw video is no longer stored (purged or missing)")
         scan_doc = claim.params.get("scanlines") or {}
         calibration = claim.params.get("calibration")
         progress(0.0, "decode")
         # frame size is checked against the scanlines by process_video once the video is open
         scanlines = parse_scanlines(scan_doc, frame_size=None)
+        source: Any = path
+        max_frames = None
+        if stream is not None:
+            from jobs.video_io import VideoReader
+
+            source = VideoReader(str(stream["url"]))  # a live source: read for duration_s
+            max_frames = math.ceil(float(stream["duration_s"]) * source.fps)
         result = process_video(
-            path,
+            source,
             scanlines,
             calibration=calibration,
             progress=lambda f, stage: progress(f * _PROCESS_SHARE, stage),
+            max_frames=max_frames,
+            stop=hb.lost.is_set,  # superseded: stop reading (the lease check then ends it)
         )
         progress(_PROCESS_SHARE, "saving")
         movements = {s.id: s.movement for s in scanlines}
@@ -153,6 +175,7 @@ def run_job(job_id: uuid.UUID, *, task_id: str) -> str:
                     vrow.width, vrow.height = int(result.width), int(result.height)
                     if not settings.keep_video:
                         videos_service.purge(db, vrow, settings)
+            _forget_credentials(job)
             jobs_service.succeed(job, summary=summary)
         return "succeeded"
     except jobs_service.LeaseLost:
@@ -165,6 +188,9 @@ def run_job(job_id: uuid.UUID, *, task_id: str) -> str:
                 jobs_service.fail(db, job_id, claim.lease, str(exc))
             except jobs_service.LeaseLost:
                 return "superseded"
+            failed = db.get(Job, job_id)
+            if failed is not None:
+                _forget_credentials(failed)
             vrow = db.get(VideoSource, claim.video_id)
             if vrow is not None and not settings.keep_video:
                 videos_service.purge(db, vrow, settings)

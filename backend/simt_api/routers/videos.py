@@ -3,6 +3,7 @@ from __future__ import annotations
 import json
 import logging
 import uuid
+from dataclasses import dataclass
 from typing import Annotated, Any
 
 from fastapi import APIRouter, File, Form, UploadFile, status
@@ -15,13 +16,21 @@ from simt_api.errors import BadInput
 from simt_api.models import Calibration, Scanline
 from simt_api.queue import enqueue_process_video
 from simt_api.routers.jobs import job_out
-from simt_api.schemas import CalibrationIn, ScanlineIn, ScanlinesIn, UploadOut, VideoOut
+from simt_api.schemas import (
+    CalibrationIn,
+    ScanlineIn,
+    ScanlinesIn,
+    StreamIn,
+    UploadOut,
+    VideoOut,
+)
 from simt_api.services import jobs as jobs_service
 from simt_api.services import sites as sites_service
 from simt_api.services import videos as videos_service
 
 log = logging.getLogger(__name__)
 router = APIRouter(prefix="/videos", tags=["videos"])
+streams_router = APIRouter(prefix="/streams", tags=["videos"])
 
 
 def _parse_json(raw: str | None, name: str) -> Any:
@@ -70,6 +79,55 @@ def upload_video(
         else None
     )
     calib_obj = _parse_json(calibration, "calibration")
+    setup = _prepare(db, lines, calib_obj, site_id, site_name, camera_name)
+    video = videos_service.store_upload(
+        db,
+        stream=file.file,
+        filename=file.filename or "video",
+        camera_id=setup.camera_id,
+        settings=settings,
+    )
+    return _queue(db, video, setup, {})
+
+
+@streams_router.post(
+    "",
+    response_model=UploadOut,
+    status_code=status.HTTP_202_ACCEPTED,
+    operation_id="streams-record",
+)
+def record_stream(db: DB, body: StreamIn) -> UploadOut:
+    """Process ``duration_s`` seconds of a live stream (RTSP, SRT, RTMP, TCP, UDP, HTTP).
+
+    A worker opens the stream, reads it for that long and processes it like an upload; nothing
+    of the video is stored. The job fails with the reason when the stream cannot be opened.
+    The URL's user and password are used to connect and never shown (they are removed from the
+    job once it ends). Scanlines may be omitted to reuse the camera's stored ones.
+    """
+    setup = _prepare(db, body.scanlines, body.calibration, body.site_id, body.site_name,
+                     body.camera_name)  # fmt: skip
+    video = videos_service.register_stream(db, url=body.url, camera_id=setup.camera_id)
+    return _queue(db, video, setup, {"stream": {"url": body.url, "duration_s": body.duration_s}})
+
+
+@dataclass(frozen=True)
+class _Setup:
+    site_id: uuid.UUID
+    camera_id: uuid.UUID
+    lines: ScanlinesIn
+    calib_obj: Any
+    calibration_id: uuid.UUID | None
+
+
+def _prepare(
+    db: DB,
+    lines: ScanlinesIn | None,
+    calib_obj: Any,
+    site_id: uuid.UUID | None,
+    site_name: str | None,
+    camera_name: str,
+) -> _Setup:
+    """Site, camera, scanlines (given, or the camera's stored ones) and calibration of a job."""
     calib = _validated(CalibrationIn, calib_obj, "calibration") if calib_obj is not None else None
 
     if site_id is not None:
@@ -105,21 +163,19 @@ def upload_video(
         db.add(row)
         db.flush()
         calibration_id = row.id
+    return _Setup(site.id, camera.id, lines, calib_obj, calibration_id)
 
-    video = videos_service.store_upload(
-        db,
-        stream=file.file,
-        filename=file.filename or "video",
-        camera_id=camera.id,
-        settings=settings,
-    )
-    params = {"scanlines": lines.model_dump(mode="json"), "calibration": calib_obj}
+
+def _queue(db: DB, video: Any, setup: _Setup, extra: dict[str, Any]) -> UploadOut:
+    """Create the job for ``video``, commit, and send it to the workers."""
+    params = {"scanlines": setup.lines.model_dump(mode="json"), "calibration": setup.calib_obj,
+              **extra}  # fmt: skip
     job = jobs_service.create(
         db,
         video_id=video.id,
-        site_id=site.id,
-        camera_id=camera.id,
-        calibration_id=calibration_id,
+        site_id=setup.site_id,
+        camera_id=setup.camera_id,
+        calibration_id=setup.calibration_id,
         params=params,
     )
     db.commit()  # the worker must see the row before the message arrives

@@ -1,4 +1,7 @@
-"""Uploaded video storage: streamed to disk in chunks, checked, never held whole in memory."""
+"""Uploaded video storage: streamed to disk in chunks, checked, never held whole in memory.
+
+Live streams are registered too (a row without stored bytes; the worker reads the stream).
+"""
 
 from __future__ import annotations
 
@@ -83,6 +86,25 @@ def store_upload(
         storage_key=str(dest.relative_to(settings.data_dir)),
         size_bytes=size,
         sha256=sha.hexdigest(),
+    )
+    db.add(video)
+    db.flush()
+    return video
+
+
+def public_url(url: str) -> str:
+    """``url`` without its user and password (what outputs and logs may show)."""
+    return re.sub(r"^([A-Za-z][A-Za-z0-9+.-]*://)[^/@]*@", r"\1", url)
+
+
+def register_stream(db: Session, *, url: str, camera_id: uuid.UUID) -> VideoSource:
+    """A video source for a live stream: nothing is stored, the name is the public URL."""
+    video = VideoSource(
+        camera_id=camera_id,
+        filename=public_url(url)[:500],
+        storage_key=None,
+        size_bytes=0,
+        sha256="",
     )
     db.add(video)
     db.flush()
