@@ -196,6 +196,18 @@ def test_an_unreachable_stream_fails_with_the_reason(api_client, worker, demo_sc
     job, _ = wait_job(api_client, r.json()["job"]["id"], until=finished, timeout=120)
     assert job["state"] == "failed" and "cannot open stream" in (job["error"] or "")
 
+    # with credentials: they are in no message and no stored parameter
+    body["url"] = f"tcp://viewer:secret@127.0.0.1:{free_port()}"
+    r = api_client.post("/api/v1/streams", json=body)
+    job, _ = wait_job(api_client, r.json()["job"]["id"], until=finished, timeout=120)
+    assert job["state"] == "failed" and "secret" not in (job["error"] or "")
+    from simt_api.db import session_scope
+    from simt_api.models import Job
+
+    with session_scope() as db:
+        row = db.get(Job, job["id"])
+        assert row is not None and "secret" not in json.dumps(row.params)
+
 
 def test_raw_video_is_purged_after_processing(finished_job):
     from simt_api.db import session_scope

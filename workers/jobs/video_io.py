@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import logging
 import re
+import time
 from collections.abc import Iterator
 from fractions import Fraction
 from pathlib import Path
@@ -104,15 +105,25 @@ class VideoReader:
         if self.stream:
             # a live source: no size to check, no frame count; give up on a silent one
             target = "pipe:0" if str(path) == "-" else str(path)
+            self._secret = target
             options = {"rw_timeout": str(round(timeout_s * 1e6))}
             if target.startswith(("rtsp://", "rtsps://")):
                 options["rtsp_transport"] = "tcp"
-            try:
-                self._container: Any = av.open(target, mode="r", options=options,
-                                               timeout=timeout_s)  # fmt: skip
-            except (av.error.FFmpegError, OSError, ValueError) as exc:
-                raise VideoError(f"cannot open stream {self.name}: {exc}") from exc
+            # a camera or relay that is not up yet (refused, reset) is tried again until the
+            # timeout: live sources come and go
+            deadline = time.monotonic() + timeout_s
+            while True:
+                try:
+                    self._container: Any = av.open(target, mode="r", options=options,
+                                                   timeout=timeout_s)  # fmt: skip
+                    break
+                except (av.error.FFmpegError, OSError, ValueError) as exc:
+                    if time.monotonic() + 0.5 < deadline:
+                        time.sleep(0.5)
+                        continue
+                    raise VideoError(f"cannot open stream {self.name}: {self._public(exc)}") from exc
         else:
+            self._secret = ""
             if not self.path.is_file():
                 raise VideoError(f"video file not found: {self.path}")
             if self.path.stat().st_size == 0:
@@ -152,6 +163,11 @@ class VideoReader:
         #: a stream that broke off after some frames: the error (those frames are still used)
         self.stream_error: str | None = None
 
+    def _public(self, exc: BaseException) -> str:
+        """An error's text with the stream's URL (and so its credentials) replaced by its name."""
+        text = str(exc)
+        return text.replace(self._secret, self.name) if self._secret else text
+
     # -- context manager -------------------------------------------------------------------
     def __enter__(self) -> VideoReader:
         return self
@@ -178,15 +194,15 @@ class VideoReader:
         except av.error.FFmpegError as exc:
             if self.stream and self.frames_read > 0:
                 # a live source that breaks off (network, camera restart): what came is kept
-                self.stream_error = str(exc)
+                self.stream_error = self._public(exc)
                 log.warning("stream %s broke off after frame %d: %s", self.name,
-                            self.frames_read, exc)  # fmt: skip
+                            self.frames_read, self.stream_error)  # fmt: skip
                 return
             if self.frames_read == 0:
-                raise VideoError(f"cannot decode video {self.name}: {exc}") from exc
+                raise VideoError(f"cannot decode video {self.name}: {self._public(exc)}") from exc
             raise VideoError(
                 f"video {self.name} is truncated or corrupt after frame "
-                f"{self.frames_read}: {exc}"
+                f"{self.frames_read}: {self._public(exc)}"
             ) from exc
 
     def _check_end(self) -> None:

@@ -227,5 +227,7 @@ def test_a_tcp_stream_gives_the_files_samples(ramp_video: Path) -> None:
 def test_an_unreachable_stream_is_a_clear_error() -> None:
     from services import free_port
 
-    with pytest.raises(VideoError, match="cannot open stream tcp://127.0.0.1"):
-        VideoReader(f"tcp://127.0.0.1:{free_port()}", timeout_s=2)
+    port = free_port()
+    with pytest.raises(VideoError, match=r"cannot open stream tcp://127\.0\.0\.1") as exc:
+        VideoReader(f"tcp://user:secret@127.0.0.1:{port}", timeout_s=2)
+    assert "secret" not in str(exc.value)  # the URL's credentials never reach a message
