@@ -269,9 +269,10 @@ def scanline_warnings(
 ) -> list[dict[str, str]]:
     """Warnings about the scanlines from what the engine measured, in scanline order.
 
-    ``against_traffic``: most strand motion goes from the last point towards the first (score
-    at most :data:`AGAINST_TRAFFIC_SCORE`; the first point must be where traffic enters). ``coarse_entry``: one pixel covers at least
-    :data:`COARSE_ENTRY_M_PER_PX` metres of road at the first point (calibrated runs only).
+    ``against_traffic``: most strand motion goes from the last point towards the first
+    (score at most :data:`AGAINST_TRAFFIC_SCORE`; the first point must be where traffic
+    enters). ``coarse_entry``: one pixel covers at least :data:`COARSE_ENTRY_M_PER_PX` metres
+    of road at the first point (calibrated runs only).
     """
     out: list[dict[str, str]] = []
     for sid in dict.fromkeys([*direction, *resolution]):

@@ -146,14 +146,18 @@ def run_job(job_id: uuid.UUID, *, task_id: str) -> str:
 
             source = VideoReader(str(stream["url"]))  # a live source: read for duration_s
             max_frames = math.ceil(float(stream["duration_s"]) * source.fps)
-        result = process_video(
-            source,
-            scanlines,
-            calibration=calibration,
-            progress=lambda f, stage: progress(f * _PROCESS_SHARE, stage),
-            max_frames=max_frames,
-            stop=hb.lost.is_set,  # superseded: stop reading (the lease check then ends it)
-        )
+        try:
+            result = process_video(
+                source,
+                scanlines,
+                calibration=calibration,
+                progress=lambda f, stage: progress(f * _PROCESS_SHARE, stage),
+                max_frames=max_frames,
+                stop=hb.lost.is_set,  # superseded: stop reading (the lease check then ends it)
+            )
+        finally:
+            if stream is not None:
+                source.close()  # the connection, should process_video fail before reading
         progress(_PROCESS_SHARE, "saving")
         movements = {s.id: s.movement for s in scanlines}
         with session_scope() as db:

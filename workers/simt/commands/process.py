@@ -306,7 +306,7 @@ def _run(args: argparse.Namespace) -> int:
     tmp.replace(out / "trajectories.csv")
     counts = vehicle_counts(res, scanlines)
     summary = {
-        "video": stream_name(source),
+        "video": stream_name(source) if is_stream(source) else str(video),
         "stream": is_stream(source),
         # why reading ended early: "max_frames" (--max-seconds), "stopped" (Ctrl-C) or
         # "stream_error" (a stream broke off; the frames before it are used)
