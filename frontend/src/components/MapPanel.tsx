@@ -113,7 +113,9 @@ export function MapPanel({sites, site, jobs, job}: MapPanelProps) {
       <StateMessage testId="state-no-jobs" title={`No jobs for ${site.name || site.id}`}>
         <p>
           Upload a video with <code>POST /api/v1/videos</code> (multipart <code>file</code>,{' '}
-          <code>site_id</code>, <code>scanlines</code>). Its job will appear here.
+          <code>site_id</code>, <code>scanlines</code>), or record a live stream with{' '}
+          <code>POST /api/v1/streams</code> (<code>url</code>, <code>duration_s</code>). Its job
+          will appear here.
         </p>
       </StateMessage>
     );

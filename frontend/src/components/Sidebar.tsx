@@ -191,7 +191,8 @@ function JobList({
   if (list.length === 0) {
     return (
       <p className="panel__hint" data-testid="jobs-empty">
-        No jobs for this site. Upload a video with <code>POST /api/v1/videos</code>.
+        No jobs for this site. Upload a video with <code>POST /api/v1/videos</code> or record a
+        stream with <code>POST /api/v1/streams</code>.
       </p>
     );
   }
