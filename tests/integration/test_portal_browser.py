@@ -81,3 +81,37 @@ def test_portal_draws_trajectories_in_chromium(portal, finished_job, tmp_path):
     assert result["scanlineWarnings"] == len(named & listed)
     # the Counts link downloads the job's count table
     assert result["countsHeader"] == "scanline_id,movement,bin_start_s,bin_end_s,vehicles"
+
+
+def test_simt_submit_has_a_stream_recorded(portal, demo_scene, tmp_path):
+    """`simt submit tcp://… --duration-s 8` against the running server: the worker records it."""
+    if shutil.which("ffmpeg") is None:
+        pytest.fail("ffmpeg is needed (installed by .ci/run / make test)")
+    port = free_port()
+    ff = subprocess.Popen(
+        ["ffmpeg", "-loglevel", "error", "-i", str(demo_scene / "video.mp4"), "-c", "copy",
+         "-f", "mpegts", f"tcp://127.0.0.1:{port}?listen=1"],
+        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+    )  # fmt: skip
+    try:
+        r = subprocess.run(
+            [sys.executable, "-m", "simt", "submit", f"tcp://127.0.0.1:{port}", "--duration-s",
+             "8", "--scanlines", str(demo_scene / "scanlines.json"), "--site", "Stream CLI",
+             "--url", portal],
+            capture_output=True, text=True, timeout=240, check=False,
+        )  # fmt: skip
+    finally:
+        ff.kill()
+        ff.wait(10)
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert "succeeded" in r.stdout
+    job_id = r.stdout.split()[1]
+    job = httpx.get(f"{portal}/api/v1/jobs/{job_id}", timeout=10).json()
+    assert job["summary"]["frames"] == 240 and job["summary"]["stopped"] == "max_frames"
+    # a stream without a duration: a clear error, exit 2
+    bad = subprocess.run(
+        [sys.executable, "-m", "simt", "submit", "rtsp://cam/1", "--scanlines",
+         str(demo_scene / "scanlines.json"), "--url", portal],
+        capture_output=True, text=True, timeout=60, check=False,
+    )  # fmt: skip
+    assert bad.returncode == 2 and "--duration-s" in bad.stderr

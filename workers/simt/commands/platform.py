@@ -45,8 +45,22 @@ def register(sub: Any) -> None:
     )
     p.set_defaults(handler=cmd_worker)
 
-    p = sub.add_parser("submit", help="upload a video to a running SIMT server and follow its job")
-    p.add_argument("video", type=Path)
+    p = sub.add_parser(
+        "submit",
+        help="upload a video (or have a live stream recorded) on a running SIMT server and "
+        "follow its job",
+    )
+    p.add_argument(
+        "video",
+        help="video file, or a stream URL (rtsp://, srt://, tcp://, https://, ...) that the "
+        "server's worker records for --duration-s",
+    )
+    p.add_argument(
+        "--duration-s",
+        type=float,
+        default=None,
+        help="seconds of the stream to record and process (streams only)",
+    )
     p.add_argument("--scanlines", type=Path, required=True, help="SCANLINES.json")
     p.add_argument("--calibration", type=Path, help="CALIB.json")
     p.add_argument("--site", default="default site", help="site name (created if missing)")
@@ -208,6 +222,28 @@ def submit(
         return dict(r.json())
 
 
+def submit_stream(
+    url: str,
+    stream_url: str,
+    duration_s: float,
+    scanlines: dict[str, Any],
+    *,
+    calibration: dict[str, Any] | None,
+    site: str,
+    camera: str,
+) -> dict[str, Any]:
+    """Have the server record ``duration_s`` of a live stream; returns the API's ``{video, job}``."""
+    body = {"url": stream_url, "duration_s": duration_s, "scanlines": scanlines,
+            "calibration": calibration, "site_name": site, "camera_name": camera}  # fmt: skip
+    with _client(url) as http:
+        r = http.post("/api/v1/streams", json=body)
+    if r.status_code >= 400:
+        detail = r.json().get("detail", r.text) if r.headers.get("content-type", "").startswith(
+            "application/json") else r.text  # fmt: skip
+        raise RuntimeError(f"stream refused ({r.status_code}): {detail}")
+    return dict(r.json())
+
+
 def follow(url: str, job_id: str, *, timeout_s: float = 3600) -> tuple[dict[str, Any], list[float]]:
     """Poll a job until it finishes, showing progress; returns the job and the progress values seen.
 
@@ -249,11 +285,18 @@ def cmd_submit(args: argparse.Namespace) -> int:
     try:
         scan = json.loads(args.scanlines.read_text())
         calib = json.loads(args.calibration.read_text()) if args.calibration else None
-        if not args.video.is_file():
-            raise FileNotFoundError(f"no such video: {args.video}")
-        out = submit(
-            args.url, args.video, scan, calibration=calib, site=args.site, camera=args.camera
-        )
+        if "://" in args.video:
+            if args.duration_s is None or not args.duration_s > 0:
+                raise ValueError("a stream needs --duration-s (seconds to record)")
+            out = submit_stream(args.url, args.video, args.duration_s, scan,
+                                calibration=calib, site=args.site, camera=args.camera)  # fmt: skip
+        else:
+            video = Path(args.video)
+            if not video.is_file():
+                raise FileNotFoundError(f"no such video: {video}")
+            out = submit(
+                args.url, video, scan, calibration=calib, site=args.site, camera=args.camera
+            )
     except (OSError, ValueError, RuntimeError) as exc:
         print(f"simt submit: {exc}", file=sys.stderr)
         return 2
@@ -264,7 +307,8 @@ def cmd_submit(args: argparse.Namespace) -> int:
     print(f"job {job_id} queued")
     if args.no_wait:
         return 0
-    job, _ = follow(args.url, job_id)
+    # a stream job takes at least its duration
+    job, _ = follow(args.url, job_id, timeout_s=3600 + 2 * (args.duration_s or 0.0))
     print(
         f"job {job_id} {job['state']}: {job['track_count']} tracks"
         + (f" — {job['error']}" if job["error"] else "")
