@@ -6,6 +6,7 @@ the machine's databases and can kill and restart things freely.
 
 from __future__ import annotations
 
+import contextlib
 import os
 import pwd
 import shutil
@@ -13,6 +14,7 @@ import socket
 import subprocess
 import tempfile
 import time
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -161,3 +163,21 @@ class Redis:
         self.proc.terminate()
         self.proc.wait(10)
         shutil.rmtree(self.root, ignore_errors=True)
+
+
+@contextlib.contextmanager
+def tcp_stream(video: Path) -> Iterator[str]:
+    """ffmpeg serving ``video`` as MPEG-TS on a local TCP port (one client); yields the URL."""
+    if shutil.which("ffmpeg") is None:
+        raise RuntimeError("ffmpeg is needed (installed by .ci/run / make test)")
+    url = f"tcp://127.0.0.1:{free_port()}"
+    proc = subprocess.Popen(
+        ["ffmpeg", "-loglevel", "error", "-i", str(video), "-c", "copy", "-f", "mpegts",
+         f"{url}?listen=1"],
+        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+    )  # fmt: skip
+    try:
+        yield url
+    finally:
+        proc.kill()
+        proc.wait(timeout=10)

@@ -126,24 +126,14 @@ def test_counts_per_scanline_and_interval(api_client, finished_job, demo_scene):
 def test_a_live_stream_is_recorded_and_processed(api_client, worker, demo_scene):
     """A worker reads duration_s of a TCP stream (ffmpeg serving the demo clip) and processes it."""
     import json
-    import shutil
-    import subprocess
 
-    from services import free_port
+    from services import tcp_stream
     from simt_api.db import session_scope
     from simt_api.models import Job, VideoSource
 
-    if shutil.which("ffmpeg") is None:
-        pytest.fail("ffmpeg is needed (installed by .ci/run / make test)")
-    port = free_port()
-    ff = subprocess.Popen(
-        ["ffmpeg", "-loglevel", "error", "-i", str(demo_scene / "video.mp4"), "-c", "copy",
-         "-f", "mpegts", f"tcp://127.0.0.1:{port}?listen=1"],
-        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-    )  # fmt: skip
-    try:
+    with tcp_stream(demo_scene / "video.mp4") as stream:
         body = {
-            "url": f"tcp://viewer:secret@127.0.0.1:{port}",
+            "url": stream.replace("tcp://", "tcp://viewer:secret@"),
             "duration_s": 20,
             "site_name": "Stream site",
             "camera_name": "live",
@@ -153,11 +143,8 @@ def test_a_live_stream_is_recorded_and_processed(api_client, worker, demo_scene)
         r = api_client.post("/api/v1/streams", json=body)
         assert r.status_code == 202, r.text
         out = r.json()
-        assert out["video"]["filename"] == f"tcp://127.0.0.1:{port}"  # no credentials shown
+        assert out["video"]["filename"] == stream  # no credentials shown
         job, _ = wait_job(api_client, out["job"]["id"], until=finished, timeout=180)
-    finally:
-        ff.kill()
-        ff.wait(timeout=10)
     assert job["state"] == "succeeded", job["error"]
     assert job["summary"]["stopped"] == "max_frames" and job["summary"]["frames"] == 600
     assert job["track_count"] > 0

@@ -13,7 +13,7 @@ from pathlib import Path
 import httpx
 import pytest
 
-from services import free_port
+from services import free_port, tcp_stream
 
 pytestmark = pytest.mark.integration
 REPO = Path(__file__).resolve().parents[2]
@@ -85,24 +85,12 @@ def test_portal_draws_trajectories_in_chromium(portal, finished_job, tmp_path):
 
 def test_simt_submit_has_a_stream_recorded(portal, demo_scene, tmp_path):
     """`simt submit tcp://… --duration-s 8` against the running server: the worker records it."""
-    if shutil.which("ffmpeg") is None:
-        pytest.fail("ffmpeg is needed (installed by .ci/run / make test)")
-    port = free_port()
-    ff = subprocess.Popen(
-        ["ffmpeg", "-loglevel", "error", "-i", str(demo_scene / "video.mp4"), "-c", "copy",
-         "-f", "mpegts", f"tcp://127.0.0.1:{port}?listen=1"],
-        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-    )  # fmt: skip
-    try:
+    with tcp_stream(demo_scene / "video.mp4") as stream:
         r = subprocess.run(
-            [sys.executable, "-m", "simt", "submit", f"tcp://127.0.0.1:{port}", "--duration-s",
-             "8", "--scanlines", str(demo_scene / "scanlines.json"), "--site", "Stream CLI",
-             "--url", portal],
+            [sys.executable, "-m", "simt", "submit", stream, "--duration-s", "8", "--scanlines",
+             str(demo_scene / "scanlines.json"), "--site", "Stream CLI", "--url", portal],
             capture_output=True, text=True, timeout=240, check=False,
         )  # fmt: skip
-    finally:
-        ff.kill()
-        ff.wait(10)
     assert r.returncode == 0, r.stdout + r.stderr
     assert "succeeded" in r.stdout
     job_id = r.stdout.split()[1]

@@ -180,32 +180,15 @@ def test_stream_sources_are_recognised_and_named_without_credentials() -> None:
     assert stream_name("clip.mp4") == "clip.mp4"
 
 
-def _serve_tcp(video: Path) -> tuple[str, Any]:
-    """ffmpeg serving ``video`` as an MPEG-TS stream on a local TCP port (one client)."""
-    import shutil
-    import subprocess
-
-    from services import free_port
-
-    if shutil.which("ffmpeg") is None:
-        pytest.fail("ffmpeg is needed (installed by .ci/run / make test)")
-    url = f"tcp://127.0.0.1:{free_port()}"
-    proc = subprocess.Popen(
-        ["ffmpeg", "-loglevel", "error", "-i", str(video), "-c", "copy", "-f", "mpegts",
-         f"{url}?listen=1"],
-        stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-    )  # fmt: skip
-    return url, proc
-
-
 def test_a_tcp_stream_gives_the_files_samples(ramp_video: Path) -> None:
     import time
+
+    from services import tcp_stream
 
     uv = np.array([[5, 5], [70, 15], [90, 60]])
     with VideoReader(ramp_video) as r:
         want = np.stack(list(r.iter_samples(uv)))
-    url, proc = _serve_tcp(ramp_video)
-    try:
+    with tcp_stream(ramp_video) as url:
         for _ in range(50):  # until ffmpeg listens
             try:
                 reader = VideoReader(url, timeout_s=5)
@@ -213,14 +196,12 @@ def test_a_tcp_stream_gives_the_files_samples(ramp_video: Path) -> None:
             except VideoError:
                 time.sleep(0.1)
         else:
-            pytest.fail(f"cannot connect to {url}: {proc.stderr.read() if proc.stderr else ''}")
+            pytest.fail(f"cannot connect to {url}")
         with reader:
             assert reader.stream and reader.expected_frames == 0
             assert (reader.width, reader.height) == (96, 64)
             got = np.stack(list(reader.iter_samples(uv)))
             assert reader.stream_error is None
-    finally:
-        proc.wait(timeout=30)
     assert np.array_equal(got, want)
 
 

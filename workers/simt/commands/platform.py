@@ -215,11 +215,7 @@ def submit(
             data=data,
             files={"file": (video.name, fh, "application/octet-stream")},
         )
-        if r.status_code >= 400:
-            raise RuntimeError(
-                f"upload refused ({r.status_code}): {r.json().get('detail', r.text)}"
-            )
-        return dict(r.json())
+        return _accepted(r, "upload")
 
 
 def submit_stream(
@@ -236,11 +232,15 @@ def submit_stream(
     body = {"url": stream_url, "duration_s": duration_s, "scanlines": scanlines,
             "calibration": calibration, "site_name": site, "camera_name": camera}  # fmt: skip
     with _client(url) as http:
-        r = http.post("/api/v1/streams", json=body)
+        return _accepted(http.post("/api/v1/streams", json=body), "stream")
+
+
+def _accepted(r: Any, what: str) -> dict[str, Any]:
+    """The API's ``{video, job}``, or a RuntimeError with the server's reason."""
     if r.status_code >= 400:
-        detail = r.json().get("detail", r.text) if r.headers.get("content-type", "").startswith(
-            "application/json") else r.text  # fmt: skip
-        raise RuntimeError(f"stream refused ({r.status_code}): {detail}")
+        json_body = r.headers.get("content-type", "").startswith("application/json")
+        detail = r.json().get("detail", r.text) if json_body else r.text
+        raise RuntimeError(f"{what} refused ({r.status_code}): {detail}")
     return dict(r.json())
 
 
