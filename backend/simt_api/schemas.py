@@ -11,6 +11,7 @@ from typing import Any
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
 from simt_api.models import JobState
+from simt_api.streams import STREAM_SCHEMES
 
 
 class CameraOut(BaseModel):
@@ -123,10 +124,6 @@ class Health(BaseModel):
     status: str
     db: bool
     broker: bool
-
-
-#: stream sources a worker may open (never files or pipes on the server)
-STREAM_SCHEMES = ("rtsp", "rtsps", "rtmp", "rtmps", "srt", "tcp", "udp", "rtp", "http", "https")
 
 
 class StreamIn(BaseModel):

@@ -20,6 +20,7 @@ from simt_api.models import Job, VideoSource
 from simt_api.services import jobs as jobs_service
 from simt_api.services import tracks as tracks_service
 from simt_api.services import videos as videos_service
+from simt_api.streams import public_url
 
 log = logging.getLogger(__name__)
 
@@ -76,7 +77,7 @@ def _forget_credentials(job: Job) -> None:
     """A finished stream job keeps its URL without the user and password it connected with."""
     stream = (job.params or {}).get("stream")
     if isinstance(stream, dict) and isinstance(stream.get("url"), str):
-        public = videos_service.public_url(stream["url"])
+        public = public_url(stream["url"])
         if public != stream["url"]:
             job.params = {**job.params, "stream": {**stream, "url": public}}
 

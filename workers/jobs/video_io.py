@@ -23,6 +23,7 @@ import numpy as np
 import numpy.typing as npt
 
 from pipeline.errors import VideoError
+from simt_api.streams import public_url
 
 log = logging.getLogger(__name__)
 
@@ -62,7 +63,7 @@ def is_stream(source: Path | str) -> bool:
 def stream_name(source: Path | str) -> str:
     """``source`` fit for logs and outputs: a URL without its user and password."""
     text = str(source)
-    return re.sub(r"^([A-Za-z][A-Za-z0-9+.-]*://)[^/@]*@", r"\1", text) if is_stream(text) else text
+    return public_url(text) if is_stream(text) else text
 
 
 class VideoReader:
@@ -99,9 +100,9 @@ class VideoReader:
 
     def __init__(self, path: Path | str, *, timeout_s: float = 10.0) -> None:
         self.stream = is_stream(path)
-        self.path = Path(path) if not self.stream else Path(stream_name(path))
+        self.path = Path(stream_name(path))  # a stream's without its credentials
         #: the name in messages: the file name, or the URL without credentials
-        self.name = self.path.name if not self.stream else stream_name(path)
+        self.name = stream_name(path) if self.stream else self.path.name
         if self.stream:
             # a live source: no size to check, no frame count; give up on a silent one
             target = "pipe:0" if str(path) == "-" else str(path)

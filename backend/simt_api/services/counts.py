@@ -1,26 +1,23 @@
 """Vehicle counts per scanline and time interval of a finished job (a turning-movement count).
 
-The rule is ``simt process``'s ``counts.csv`` (``pipeline.counts``): a vehicle counts once, in
-the interval holding its last time on the scanline; every scanline of the job gets a row for
+The rule is ``simt process``'s ``counts.csv`` (:mod:`simt_api.counting`): a vehicle counts once,
+in the interval holding its last time on the scanline; every scanline of the job gets a row for
 every interval, zeros included. Here the grouping runs in PostGIS on the stored tracks.
 """
 
 from __future__ import annotations
 
-import csv
-import io
-import math
 import uuid
+from dataclasses import asdict
 from typing import Any
 
 from sqlalchemy import func, select
 from sqlalchemy.orm import Session
 
+from simt_api import counting
 from simt_api.errors import Conflict
 from simt_api.models import Job, JobState, Track
 from simt_api.services import jobs as jobs_service
-
-COUNT_COLUMNS = ("scanline_id", "movement", "bin_start_s", "bin_end_s", "vehicles")
 
 
 def _scanlines(job: Job, names: list[str]) -> list[tuple[str, str | None]]:
@@ -55,35 +52,19 @@ def job_counts(db: Session, job_id: uuid.UUID, bin_s: float) -> dict[str, Any]:
     summary = job.summary or {}
     fps = float(summary.get("fps") or 0.0)
     duration = float(summary.get("frames") or 0) / fps if fps > 0 else 0.0
-    n_bins = max(1, math.ceil(duration / bin_s - 1e-9))
-    k = func.least(func.greatest(func.floor(Track.t_end / bin_s), 0), n_bins - 1)
+    n = counting.n_bins(duration, bin_s)  # bin_s is checked by the router
+    k = func.least(func.greatest(func.floor(Track.t_end / bin_s), 0), n - 1)
     grouped = db.execute(
         select(Track.scanline_name, k.label("k"), func.count())
         .where(Track.job_id == job_id)
         .group_by(Track.scanline_name, "k")
     ).all()
-    counts = {(name, int(b)): int(n) for name, b, n in grouped}
+    counts = {(name, int(b)): int(c) for name, b, c in grouped}
     scanlines = _scanlines(job, sorted({name for name, _ in counts}))
-    rows = [
-        {
-            "scanline_id": sid,
-            "movement": movement,
-            "bin_start_s": b * bin_s,
-            "bin_end_s": min((b + 1) * bin_s, duration) if duration > 0 else bin_s,
-            "vehicles": counts.get((sid, b), 0),
-        }
-        for sid, movement in scanlines
-        for b in range(n_bins)
-    ]
+    rows = [asdict(r) for r in counting.count_rows(scanlines, counts, duration, bin_s)]
     return {"job": str(job_id), "bin_s": bin_s, "duration_s": duration, "rows": rows}
 
 
 def counts_csv(result: dict[str, Any]) -> str:
     """The rows of :func:`job_counts` as ``counts.csv`` text (the columns of ``simt process``)."""
-    buf = io.StringIO()
-    wr = csv.writer(buf, lineterminator="\n")
-    wr.writerow(COUNT_COLUMNS)
-    for r in result["rows"]:
-        wr.writerow([r["scanline_id"], r["movement"] or "", f"{r['bin_start_s']:.3f}",
-                     f"{r['bin_end_s']:.3f}", r["vehicles"]])  # fmt: skip
-    return buf.getvalue()
+    return counting.counts_csv(counting.CountRow(**r) for r in result["rows"])

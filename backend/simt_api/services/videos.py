@@ -18,6 +18,7 @@ from sqlalchemy.orm import Session
 from simt_api.config import Settings
 from simt_api.errors import BadInput, TooLarge, UnsupportedMedia
 from simt_api.models import VideoSource
+from simt_api.streams import public_url
 
 CHUNK = 1 << 20
 
@@ -90,11 +91,6 @@ def store_upload(
     db.add(video)
     db.flush()
     return video
-
-
-def public_url(url: str) -> str:
-    """``url`` without its user and password (what outputs and logs may show)."""
-    return re.sub(r"^([A-Za-z][A-Za-z0-9+.-]*://)[^/@]*@", r"\1", url)
 
 
 def register_stream(db: Session, *, url: str, camera_id: uuid.UUID) -> VideoSource:

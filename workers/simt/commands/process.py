@@ -131,8 +131,8 @@ def _resolution(mpp: tuple[float, float] | None) -> dict[str, float]:
 
 
 def _write_counts(path: Path, res: Any, scanlines: list[Any], bin_s: float) -> None:
-    """``counts.csv``: vehicles per scanline and interval (:mod:`pipeline.counts`)."""
-    from pipeline.counts import COUNT_COLUMNS, interval_counts
+    """``counts.csv``: vehicles per scanline and interval (:mod:`simt_api.counting`)."""
+    from simt_api.counting import counts_csv, interval_counts
 
     rows = interval_counts(
         [(s.id, s.movement) for s in scanlines],
@@ -141,12 +141,7 @@ def _write_counts(path: Path, res: Any, scanlines: list[Any], bin_s: float) -> N
         bin_s,
     )
     tmp = path.with_suffix(".csv.tmp")
-    with tmp.open("w", newline="", encoding="utf-8") as fh:
-        wr = csv.writer(fh, lineterminator="\n")
-        wr.writerow(COUNT_COLUMNS)
-        for r in rows:
-            wr.writerow([r.scanline_id, r.movement or "", f"{r.bin_start_s:.3f}",
-                         f"{r.bin_end_s:.3f}", r.vehicles])  # fmt: skip
+    tmp.write_text(counts_csv(rows), encoding="utf-8")
     tmp.replace(path)
 
 

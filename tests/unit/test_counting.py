@@ -1,4 +1,4 @@
-"""Vehicle counts per scanline and interval (pipeline.counts)."""
+"""Vehicle counts per scanline and interval (simt_api.counting)."""
 
 from __future__ import annotations
 
@@ -6,7 +6,7 @@ import math
 
 import pytest
 
-from pipeline.counts import interval_counts
+from simt_api.counting import interval_counts
 
 
 def test_each_vehicle_counts_once_in_the_interval_it_leaves() -> None:
