@@ -125,6 +125,12 @@ class EngineParams:
         "areas darker than this ratio of the row background are dark vehicles",
     )
     shadow_variance: float = _f(12.0, ge=0.0, le=10000.0)
+    shadow_ends_only: bool = _f(
+        True,
+        description="drop only the shadow pixels that reach a strand's end along the scanline "
+        "(a cast shadow lies ahead of or behind a vehicle); a dark stretch between body pixels "
+        "is part of the vehicle",
+    )
     shadow_max_strand_frac: float = _f(
         0.5, ge=0.0, le=1.0, description="a strand with more shadow pixels is a dark vehicle"
     )

@@ -370,7 +370,7 @@ class ScanlineEngine:
         if p.shadow_enabled:
             mean_max = np.minimum(p.shadow_mean, p.shadow_mean_ratio * peak.astype(np.float64))
             _, shadow = remove_shadows(g, peak, mean_max, p.shadow_variance, p.shadow_floor_ratio)
-            drop = shadow_fringes(mask, shadow, p.shadow_max_strand_frac)
+            drop = shadow_fringes(mask, shadow, p.shadow_max_strand_frac, p.shadow_ends_only)
             if drop.any():
                 colour &= ~drop
                 motion &= ~drop

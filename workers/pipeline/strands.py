@@ -110,7 +110,7 @@ def fuse(
     return np.asarray(m, dtype=np.uint8)
 
 
-def shadow_fringes(mask: U8, shadow: B, max_frac: float) -> B:
+def shadow_fringes(mask: U8, shadow: B, max_frac: float, ends_only: bool = False) -> B:
     """Algorithm 2 applied to strands: the shadow pixels to drop.
 
     A strand made *mostly* of shadow-like pixels (dark and textureless) is a dark vehicle,
@@ -124,6 +124,9 @@ def shadow_fringes(mask: U8, shadow: B, max_frac: float) -> B:
         Shadow pixels from :func:`pipeline.preprocess.remove_shadows`.
     max_frac : float
         Strands with a larger shadow fraction are kept unchanged.
+    ends_only : bool
+        Drop only the shadow pixels that reach an end of their column run
+        (:func:`run_end_fringes`): a cast shadow lies ahead of or behind its vehicle.
 
     Returns
     -------
@@ -140,7 +143,47 @@ def shadow_fringes(mask: U8, shadow: B, max_frac: float) -> B:
     frac = shc / np.maximum(area, 1.0)
     drop = shadow & ~(mask > 0)  # shadow pixels outside strands do not matter
     drop[sh] = frac[lab_sh] <= max_frac
+    if ends_only:
+        drop &= ~(mask > 0) | run_end_fringes(mask > 0, shadow)
     return drop
+
+
+def run_end_fringes(inside: B, shadow: B) -> B:
+    """Shadow pixels joined to one end of their column run by shadow pixels only.
+
+    A cast shadow lies ahead of or behind a vehicle along the lane, never inside it: a
+    shadow-like stretch with body pixels on both sides along the scanline (a dark
+    windscreen, a roof band) is part of the vehicle.
+
+    Parameters
+    ----------
+    inside : ndarray of bool, shape (L, T)
+        Strand pixels.
+    shadow : ndarray of bool, shape (L, T)
+        Shadow-like pixels (only those inside strands matter).
+
+    Returns
+    -------
+    ndarray of bool, shape (L, T)
+        The shadow pixels inside strands that reach a run's first or last row.
+    """
+    L = inside.shape[0]
+    sh = inside & shadow
+    col, a, b = column_runs(sh)
+    out = sh.copy()
+    if col.size == 0:
+        return out
+    # a shadow run is maximal: the pixel after (before) it is either body or outside the strand
+    lead = (b == L - 1) | ~inside[np.minimum(b + 1, L - 1), col]
+    trail = (a == 0) | ~inside[np.maximum(a - 1, 0), col]
+    inner = ~(lead | trail)
+    if inner.any():
+        ca, aa, bb = col[inner], a[inner], b[inner]
+        n = bb - aa + 1
+        first = np.repeat(np.cumsum(n) - n, n)
+        rows = np.repeat(aa, n) + np.arange(int(n.sum())) - first
+        out[rows, np.repeat(ca, n)] = False
+    return out
 
 
 def fine_strands(colour: B, motion: B, mask: U8) -> U8:

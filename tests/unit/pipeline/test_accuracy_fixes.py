@@ -230,3 +230,36 @@ def test_new_track_is_traced_back_to_where_its_strand_came_in() -> None:
     traced, untraced = entry_s(3.0), entry_s(0.0)
     assert traced is not None and abs(traced - truth) <= 0.1
     assert untraced is not None and untraced - truth > 0.5
+
+
+def test_only_shadows_at_a_strand_end_are_dropped() -> None:
+    """A cast shadow ahead of or behind a vehicle goes; a dark band inside its body stays."""
+    from pipeline.strands import run_end_fringes, shadow_fringes
+
+    L, T = 120, 40
+    mask = np.zeros((L, T), np.uint8)
+    mask[20:80] = 255  # one strand: rows 20-79 in every column
+    shadow = np.zeros((L, T), bool)
+    shadow[20:28] = True  # behind the vehicle (its rear end)
+    shadow[45:50] = True  # a dark windscreen band between body rows
+    shadow[70:80] = True  # ahead of it, reaching the strand's front
+    shadow[100:105] = True  # outside every strand: irrelevant
+    ends = run_end_fringes(mask > 0, shadow)
+    assert ends[20:28].all() and ends[70:80].all()
+    assert not ends[45:50].any() and not ends[100:105].any()
+    # the whole rule: every shadow pixel of the strand goes unless only the ends may
+    every = shadow_fringes(mask, shadow, 0.5)
+    assert every[45:50].all() and every[70:80].all()
+    only_ends = shadow_fringes(mask, shadow, 0.5, ends_only=True)
+    assert only_ends[20:28].all() and only_ends[70:80].all()
+    assert not only_ends[45:50].any()
+    # a strand that is mostly shadow-like is a dark vehicle: nothing of it goes
+    dark = np.zeros((L, T), bool)
+    dark[22:78] = True
+    assert not shadow_fringes(mask, dark, 0.5, ends_only=True)[20:80].any()
+    # a shadow run touching the scanline's last row is at the strand's end too
+    edge = np.zeros((L, T), np.uint8)
+    edge[100:] = 255
+    sh2 = np.zeros((L, T), bool)
+    sh2[112:] = True
+    assert run_end_fringes(edge > 0, sh2)[112:].all()
