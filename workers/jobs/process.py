@@ -348,9 +348,12 @@ def _georeference(
     for t in tracks:
         try:
             fm = models.get(t.scanline_id)
-            X = fm.ground_front(t.s_px) if fm is not None and fm.valid else None
+            X = mpp = None
+            if fm is not None and fm.valid:
+                X = fm.ground_front(t.s_px)
+                mpp = fm.metres_per_px(t.s_px)  # coarser road: speeds smoothed over longer
             if X is not None and np.isfinite(X).all():
-                w = georef.georeference_points(camera, t.time_s, X)
+                w = georef.georeference_points(camera, t.time_s, X, m_per_px=mpp)
             else:
                 w = georef.georeference_track(camera, t.time_s, t.u, t.v)
         except SimtError:

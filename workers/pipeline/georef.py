@@ -18,7 +18,7 @@ from pyproj.exceptions import CRSError
 from pipeline.calibration.errors import CalibrationError, MissingCRSError
 from pipeline.calibration.model import Calibration
 from pipeline.calibration.surface import Surface
-from pipeline.kinematics import KinematicsParams, smooth_kinematics
+from pipeline.kinematics import KinematicsParams, resolution_windows, smooth_kinematics
 
 FloatArray = NDArray[np.float64]
 
@@ -188,7 +188,7 @@ def georeference_track(
 
 def georeference_points(
     calib: Mapping[str, Any] | Calibration, time_s: ArrayLike, xyz: ArrayLike, *,
-    params: KinematicsParams | None = None,
+    params: KinematicsParams | None = None, m_per_px: ArrayLike | None = None,
 ) -> dict[str, FloatArray]:
     """World columns and smoothed kinematics of a track already located in the world.
 
@@ -201,6 +201,9 @@ def georeference_points(
     xyz : array_like, shape (N, 3)
         CRS coordinates; NaN rows stay NaN everywhere.
     params : KinematicsParams, optional
+    m_per_px : array_like, shape (N,), optional
+        Metres of road one pixel covers at each sample: the smoothing window grows where it
+        is coarse (:func:`pipeline.kinematics.resolution_windows`).
 
     Returns
     -------
@@ -214,12 +217,15 @@ def georeference_points(
         raise CalibrationError(f"time_s has {t.size} samples but xyz has {X.shape[0]}")
     lon, lat = to_wgs84(cal.crs, X[:, 0], X[:, 1])
     world = {"x": X[:, 0], "y": X[:, 1], "z": X[:, 2], "lon": lon, "lat": lat}
-    return _with_kinematics(cal, t, world, params)
+    windows = None if m_per_px is None else resolution_windows(m_per_px, params)
+    if windows is not None and windows.size != t.size:
+        raise CalibrationError(f"time_s has {t.size} samples but m_per_px has {windows.size}")
+    return _with_kinematics(cal, t, world, params, windows)
 
 
 def _with_kinematics(
     cal: Calibration, t: FloatArray, world: dict[str, FloatArray],
-    params: KinematicsParams | None,
+    params: KinematicsParams | None, windows: FloatArray | None = None,
 ) -> dict[str, FloatArray]:
     scale = metres_per_unit(cal.crs)
     pos_m = np.column_stack([world["x"], world["y"], world["z"]]) * scale
@@ -228,7 +234,7 @@ def _with_kinematics(
     if np.any(finite):
         pos_m = pos_m - pos_m[np.flatnonzero(finite)[0]]
     try:
-        kin = smooth_kinematics(t, pos_m, params)
+        kin = smooth_kinematics(t, pos_m, params, windows)
     except ValueError as exc:
         raise CalibrationError(f"cannot derive kinematics: {exc}") from exc
     world["speed_mps"] = kin["speed_mps"]

@@ -32,12 +32,47 @@ class KinematicsParams:
         Speeds are clipped to ``[0, max_speed_mps]`` (70 m/s = 252 km/h).
     max_accel_mps2 : float
         Tangential accelerations are clipped to ``±max_accel_mps2``.
+    resolution_m : float
+        Where one pixel covers more ground than this, the window grows in proportion (see
+        :func:`resolution_windows`): a fixed pixel error there is a larger error in metres,
+        and a longer window keeps its share of the distance driven the same.
+    max_window_s : float
+        Longest window the resolution may ask for.
     """
 
     window_s: float = 1.0
     polyorder: int = 2
     max_speed_mps: float = 70.0
     max_accel_mps2: float = 10.0
+    resolution_m: float = 0.12
+    max_window_s: float = 4.0
+
+
+#: the windows a sample may get, as multiples of ``window_s``
+WINDOW_STEPS = (1.0, 1.5, 2.0, 3.0, 4.0)
+
+
+def resolution_windows(m_per_px: ArrayLike, params: KinematicsParams | None = None) -> FloatArray:
+    """Per-sample smoothing windows (seconds) from the ground length one pixel covers.
+
+    ``window_s × m_per_px / resolution_m``, at least ``window_s`` and at most
+    ``max_window_s``, rounded up to the next of :data:`WINDOW_STEPS`. Unknown resolutions
+    (NaN) get ``window_s``.
+
+    Parameters
+    ----------
+    m_per_px : array_like, shape (N,)
+        Metres of road per pixel along the track at each sample.
+    params : KinematicsParams, optional
+    """
+    p = params or KinematicsParams()
+    r = np.asarray(m_per_px, dtype=float).ravel()
+    want = p.window_s * np.where(np.isfinite(r), r, 0.0) / p.resolution_m
+    steps = np.array([p.window_s * k for k in WINDOW_STEPS if p.window_s * k <= p.max_window_s])
+    if steps.size == 0:
+        steps = np.array([p.window_s])
+    i = np.searchsorted(steps, want - 1e-9, side="left").clip(0, steps.size - 1)
+    return np.asarray(steps[i], dtype=float)
 
 
 def _odd_window(n_window: int, n: int, polyorder: int) -> tuple[int, int]:
@@ -49,7 +84,9 @@ def _odd_window(n_window: int, n: int, polyorder: int) -> tuple[int, int]:
     return w, p
 
 
-def _local_poly(t: FloatArray, X: FloatArray, half: float, order: int) -> tuple[FloatArray, ...]:
+def _local_poly(
+    t: FloatArray, X: FloatArray, half: float, order: int
+) -> tuple[FloatArray, FloatArray, FloatArray]:
     """Local polynomial value, 1st and 2nd derivative at each t (irregular sampling)."""
     n, m = X.shape
     val = np.empty((n, m))
@@ -75,7 +112,10 @@ def _local_poly(t: FloatArray, X: FloatArray, half: float, order: int) -> tuple[
 
 
 def smooth_kinematics(
-    time_s: ArrayLike, positions: ArrayLike, params: KinematicsParams | None = None
+    time_s: ArrayLike,
+    positions: ArrayLike,
+    params: KinematicsParams | None = None,
+    window_s: ArrayLike | None = None,
 ) -> dict[str, FloatArray]:
     """Smooth positions and derive speed and tangential acceleration.
 
@@ -88,6 +128,9 @@ def smooth_kinematics(
         reported as NaN.
     params : KinematicsParams, optional
         Window and caps.
+    window_s : array_like, shape (N,), optional
+        A window per sample (seconds; e.g. :func:`resolution_windows`) instead of
+        ``params.window_s``. Each sample takes the fit of its own window.
 
     Returns
     -------
@@ -127,22 +170,20 @@ def smooth_kinematics(
         accel[idx] = 0.0
         return result
     dts = np.diff(tv)
-    dt = float(np.median(dts))
-    uniform = bool(np.all(np.abs(dts - dt) <= 0.01 * dt))
-    if uniform:
-        w, order = _odd_window(round(p.window_s / dt) | 1, idx.size, p.polyorder)
-        if w >= 3 and order >= 1:
-            pos = savgol_filter(Xv, w, order, axis=0, mode="interp")
-            vel = savgol_filter(Xv, w, order, deriv=1, delta=dt, axis=0, mode="interp")
-            acc = (savgol_filter(Xv, w, order, deriv=2, delta=dt, axis=0, mode="interp")
-                   if order >= 2 else np.zeros_like(Xv))
-        else:
-            pos = Xv.copy()
-            vel = np.gradient(Xv, tv, axis=0)
-            acc = np.zeros_like(Xv)
+    if window_s is None:
+        wins = np.full(idx.size, p.window_s)
     else:
-        half = max(0.5 * p.window_s, 1.5 * float(dts.max()))
-        pos, vel, acc = _local_poly(tv, Xv, half, p.polyorder)
+        wa = np.asarray(window_s, dtype=float).ravel()
+        if wa.size != t.size:
+            raise ValueError(f"window_s has {wa.size} samples but time_s has {t.size}")
+        wins = np.where(np.isfinite(wa[idx]) & (wa[idx] > 0), wa[idx], p.window_s)
+    pos = np.empty_like(Xv)
+    vel = np.empty_like(Xv)
+    acc = np.empty_like(Xv)
+    for w_s in np.unique(wins):
+        sel = wins == w_s
+        ps, vs, acs = _fit(tv, Xv, dts, float(w_s), p.polyorder)
+        pos[sel], vel[sel], acc[sel] = ps[sel], vs[sel], acs[sel]
     sp = np.linalg.norm(vel, axis=1)
     with np.errstate(invalid="ignore", divide="ignore"):
         at = np.where(sp > 1e-6, np.sum(vel * acc, axis=1) / np.where(sp > 1e-6, sp, 1.0), 0.0)
@@ -153,4 +194,24 @@ def smooth_kinematics(
     return result
 
 
-__all__ = ["KinematicsParams", "smooth_kinematics"]
+def _fit(
+    tv: FloatArray, Xv: FloatArray, dts: FloatArray, window_s: float, polyorder: int
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Smoothed positions, velocity and acceleration with one window (seconds)."""
+    dt = float(np.median(dts))
+    uniform = bool(np.all(np.abs(dts - dt) <= 0.01 * dt))
+    if not uniform:
+        half = max(0.5 * window_s, 1.5 * float(dts.max()))
+        lp, lv, la = _local_poly(tv, Xv, half, polyorder)
+        return lp, lv, la
+    w, order = _odd_window(round(window_s / dt) | 1, tv.size, polyorder)
+    if w < 3 or order < 1:
+        return Xv.copy(), np.gradient(Xv, tv, axis=0), np.zeros_like(Xv)
+    pos = savgol_filter(Xv, w, order, axis=0, mode="interp")
+    vel = savgol_filter(Xv, w, order, deriv=1, delta=dt, axis=0, mode="interp")
+    acc = (savgol_filter(Xv, w, order, deriv=2, delta=dt, axis=0, mode="interp")
+           if order >= 2 else np.zeros_like(Xv))  # fmt: skip
+    return pos, vel, acc
+
+
+__all__ = ["WINDOW_STEPS", "KinematicsParams", "resolution_windows", "smooth_kinematics"]

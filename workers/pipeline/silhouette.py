@@ -141,6 +141,7 @@ class FrontModel:
         units_per_m: float = 1.0,
     ) -> None:
         box = box or VehicleBox()
+        self.units_per_m = units_per_m
         pts = np.asarray(points, dtype=np.float64)
         d = np.diff(pts, axis=0)
         seg_len = np.hypot(d[:, 0], d[:, 1])
@@ -228,6 +229,18 @@ class FrontModel:
         out = np.column_stack([np.interp(dd, self.d, self.path[:, k]) for k in range(3)])
         out[~np.isfinite(s)] = np.nan
         return out
+
+    def metres_per_px(self, s_px: npt.ArrayLike) -> F64:
+        """Metres of road the ground front moves per pixel of leading edge, at ``s_px``.
+
+        Taken over ±1 px, so that the model's steps (a leading edge that holds while the
+        ground front moves on) do not show. NaN when the model is not :attr:`valid`.
+        """
+        s = np.asarray(s_px, dtype=np.float64).ravel()
+        if not self.valid:
+            return np.full(s.size, np.nan)
+        d = np.interp(s + 1.0, self.s_lead, self.d) - np.interp(s - 1.0, self.s_lead, self.d)
+        return np.asarray(np.abs(d) / (2.0 * self.units_per_m), dtype=np.float64)
 
 
 __all__ = ["FrontModel", "VehicleBox"]
