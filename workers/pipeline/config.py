@@ -272,6 +272,11 @@ class EngineParams:
         description="a moving strand nobody claims may start a track beyond the birth zone "
         "(its front was lost in clutter near the entry)",
     )
+    ground_extrapolation: bool = _f(
+        True,
+        description="with a calibrated camera: a track's head is extrapolated back to the first "
+        "point at a constant speed on the ground, not in rows (a far row covers more road)",
+    )
     edge_fronts: bool = _f(
         True,
         description="Canny edges inside a strand are candidate fronts of a vehicle hidden in "

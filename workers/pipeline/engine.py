@@ -438,7 +438,9 @@ class ScanlineEngine:
             for raw in raws:
                 if not keep_track(raw, ln.length, self.fps, p):
                     continue
-                tj = smooth_track(raw, ln.length, self.fps)
+                tj = smooth_track(
+                    raw, ln.length, self.fps, ln.ground_m if p.ground_extrapolation else None
+                )
                 s, u, v = _on_lane(tj.rows, ln)
                 rear = np.full(tj.rows.shape, np.nan)
                 ok = np.isfinite(tj.rear_rows)

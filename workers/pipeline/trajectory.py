@@ -25,7 +25,9 @@ from __future__ import annotations
 
 import math
 from collections import deque
+from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -729,7 +731,9 @@ def isotonic_increasing(y: F64, w: F64) -> F64:
     return np.repeat(np.asarray(vals, dtype=np.float64), cnt)
 
 
-def smooth_track(raw: RawTrack, length: int, fps: float) -> Trajectory:
+def smooth_track(
+    raw: RawTrack, length: int, fps: float, ground_m: F64 | None = None
+) -> Trajectory:
     """Monotone smoothing and entry extrapolation of one track.
 
     Parameters
@@ -738,6 +742,10 @@ def smooth_track(raw: RawTrack, length: int, fps: float) -> Trajectory:
     length : int
         Scanline pixels ``L``.
     fps : float
+    ground_m : ndarray, shape (L,), optional
+        Ground distance (metres) of each row from the first one, when calibrated: the head
+        is then extrapolated at a constant speed on the ground, not in rows (a row covers
+        more road the farther it is from the camera).
 
     Returns
     -------
@@ -762,15 +770,36 @@ def smooth_track(raw: RawTrack, length: int, fps: float) -> Trajectory:
         k = min(len(y) - 1, max(3, round(0.3 * fps)))
         v0 = (y[k] - y[0]) / max(1, frames[k] - frames[0]) if k > 0 else 0.0
         if v0 > 0.2:
-            n_back = min(math.ceil(y[0] / v0), int(frames[0]), round(2 * fps))
+            rows_to_g, g_to_rows = _ground_maps(ground_m)
+            g0, gk = rows_to_g(y[0]), rows_to_g(y[k])
+            vg = (gk - g0) / max(1, frames[k] - frames[0])  # per frame, rows or metres
+            n_back = min(math.ceil(g0 / vg) if vg > 0 else 0, int(frames[0]), round(2 * fps))
             if n_back > 0:
                 fb = np.arange(frames[0] - n_back, frames[0], dtype=np.int64)
-                yb = np.maximum(y[0] - v0 * (frames[0] - fb), 0.0)
+                yb = np.maximum(g_to_rows(np.maximum(g0 - vg * (frames[0] - fb), 0.0)), 0.0)
                 frames = np.concatenate([fb, frames])
                 y = np.concatenate([yb, y])
                 rear = np.concatenate([np.full(n_back, np.nan), rear])
                 det = np.concatenate([np.zeros(n_back, dtype=bool), det])
     return Trajectory(frames=frames, rows=y, rear_rows=rear, raw=raw, det=det)
+
+
+def _ground_maps(
+    ground_m: F64 | None,
+) -> tuple[Callable[[Any], Any], Callable[[Any], Any]]:
+    """Rows → ground distance and back (the identity when there is no ground)."""
+    if ground_m is None or ground_m.size < 2 or not np.all(np.isfinite(ground_m)):
+        return (lambda r: r), (lambda g: g)
+    idx = np.arange(ground_m.size, dtype=np.float64)
+    gm = np.maximum.accumulate(ground_m) + idx * 1e-9  # strictly increasing for the inverse
+
+    def to_g(r: Any) -> Any:
+        return np.interp(r, idx, gm)
+
+    def to_rows(g: Any) -> Any:
+        return np.interp(g, gm, idx)
+
+    return to_g, to_rows
 
 
 LEAP_PX = 4.0  # a front this far (plus twice its motion) ahead of the last one has leapt

@@ -263,3 +263,28 @@ def test_only_shadows_at_a_strand_end_are_dropped() -> None:
     sh2 = np.zeros((L, T), bool)
     sh2[112:] = True
     assert run_end_fringes(edge > 0, sh2)[112:].all()
+
+
+def test_head_is_extrapolated_at_a_constant_ground_speed() -> None:
+    """A vehicle first seen past the entry of a perspective scanline (each row further on
+    covers less road, as for a vehicle approaching the camera) reached the entry when its
+    constant ground speed says, not when its speed in rows does."""
+    from pipeline.trajectory import RawTrack, smooth_track
+
+    L = 200
+    rows_idx = np.arange(L, dtype=np.float64)
+    ground = 60.0 * (1.0 - (1.0 - rows_idx / L) ** 2)  # metres; 0.6 m per row at row 0
+    v = 0.3  # m/frame (9 m/s)
+    f = np.arange(60, 140, dtype=np.int64)  # first seen 15 m in
+    g = v * (f - 10)  # on the first point at frame 10
+    rows = np.interp(g, ground, rows_idx)
+    raw = RawTrack(tid=1, frames=f, fronts=rows, rears=rows - 10, det=np.ones(f.size, bool),
+                   strength=1000.0, exited=False, start_born=False, open_end=True)
+    on_ground = smooth_track(raw, L, FPS, ground)
+    in_rows = smooth_track(raw, L, FPS)
+    # the entry: the first frame at (or before) the first row
+    assert int(on_ground.frames[0]) == 10
+    assert abs(np.interp(on_ground.rows[0], rows_idx, ground)) < 0.31
+    # the head in rows is the straight line at the nearer rows' pace: it arrives too late
+    assert int(in_rows.frames[0]) >= 13
+    assert not on_ground.det[: 60 - 10].any() and on_ground.det[60 - 10 :].all()
