@@ -471,8 +471,10 @@ def bench_chain(folder: Path) -> None:
             for r in csv.DictReader(fh):
                 det.setdefault((r["track_id"], r["scanline_id"]), []).append(
                     (float(r["frame"]), float(r["s_px"]),
-                     float(r["speed_mps"]) if r["speed_mps"] else float("nan")))
+                     float(r["speed_mps"]) if r["speed_mps"] else float("nan"),
+                     0.0 if r.get("measured") == "0" else 1.0))
         per2: list[float] = []
+        per_meas: list[float] = []
         for (_, sl), v in det.items():
             d = np.array(sorted(v))
             best = None
@@ -490,9 +492,15 @@ def bench_chain(folder: Path) -> None:
             ok = (vt > 2.0) & np.isfinite(d[ia, 2])
             if ok.sum() >= 10:
                 per2.append(float(np.median(np.abs(d[ia, 2][ok] - vt[ok]) / vt[ok] * 100)))
+            okm = ok & (d[ia, 3] > 0)
+            if okm.sum() >= 10:
+                per_meas.append(float(np.median(np.abs(d[ia, 2][okm] - vt[okm]) / vt[okm] * 100)))
         if per2:
             rows.append(["whole chain: video → STmap → tracks → world (simt process)", len(per2),
                          float(np.median(per2)), float(np.percentile(per2, 90))])
+        if per_meas:
+            rows.append(["whole chain, samples with measured = 1 only", len(per_meas),
+                         float(np.median(per_meas)), float(np.percentile(per_meas, 90))])
     RESULTS["chain"] = rows
     _table(f"Speeds on the generated scene {folder.name} (moving samples > 2 m/s)",
            ["input", "tracks", "median of per-track median |speed err| %", "90th pct"], rows)

@@ -60,6 +60,9 @@ class TrackResult:
     time_s : ndarray of float64, shape (N,)
     s_px, u, v : ndarray of float64, shape (N,)
     rear_s_px : ndarray of float64, shape (N,), optional
+    measured : ndarray of bool, shape (N,), optional
+        The front was measured on the STmap in that frame; False where it was extrapolated
+        (a head before the first measurement) or bridged (an occlusion, a merged stretch).
     world : dict of str to ndarray, optional
         ``x, y, z, lon, lat, speed_mps, accel_mps2`` when calibrated.
     """
@@ -73,6 +76,7 @@ class TrackResult:
     v: F64
     rear_s_px: F64 | None = None
     world: dict[str, F64] | None = None
+    measured: npt.NDArray[np.bool_] | None = None
 
 
 @dataclass
@@ -307,6 +311,7 @@ def _to_result(t: EngineTrack, fps: float) -> TrackResult:
         v=t.v,
         rear_s_px=t.rear_s_px,
         world=None,
+        measured=t.det.copy() if t.det.size == t.frames.size else None,
     )
 
 

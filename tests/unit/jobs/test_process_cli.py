@@ -131,6 +131,9 @@ def test_cli_writes_outputs(clip: tuple[Path, Path], tmp_path: Path) -> None:
     rows = list(csv.DictReader((out / "trajectories.csv").open()))
     assert {"track_id", "scanline_id", "frame", "time_s", "s_px", "u", "v"} <= set(rows[0])
     assert len({r["track_id"] for r in rows}) == len(VEHICLES)
+    # measured: 1 where the front was seen on the STmap, 0 where extrapolated or bridged
+    assert {r["measured"] for r in rows} <= {"0", "1"}
+    assert sum(r["measured"] == "1" for r in rows) >= 0.5 * len(rows)
     summary = json.loads((out / "summary.json").read_text())
     assert summary["frames"] == N and summary["fps"] == pytest.approx(FPS)
     assert summary["scanlines"][0]["vehicle_count"] == len(VEHICLES)

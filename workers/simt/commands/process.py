@@ -23,7 +23,9 @@ from typing import Any
 import numpy as np
 
 WORLD_COLUMNS = ("x", "y", "z", "lon", "lat", "speed_mps", "accel_mps2")
-BASE_COLUMNS = ("track_id", "scanline_id", "frame", "time_s", "s_px", "u", "v", "rear_s_px")
+BASE_COLUMNS = (
+    "track_id", "scanline_id", "frame", "time_s", "s_px", "u", "v", "rear_s_px", "measured",
+)  # fmt: skip
 
 
 def register(sub: Any) -> None:
@@ -277,6 +279,7 @@ def _run(args: argparse.Namespace) -> int:
         wr.writerow(cols)
         for t in res.tracks:
             rear = t.rear_s_px if t.rear_s_px is not None else np.full(t.frame.shape, np.nan)
+            meas = ["1" if m else "0" for m in t.measured] if t.measured is not None else None
             wcols = [t.world.get(k) for k in WORLD_COLUMNS] if (world and t.world) else None
             for i in range(t.frame.shape[0]):
                 row = [
@@ -288,6 +291,7 @@ def _run(args: argparse.Namespace) -> int:
                     _fmt(float(t.u[i])),
                     _fmt(float(t.v[i])),
                     _fmt(float(rear[i])),
+                    meas[i] if meas is not None else "",
                 ]
                 if world:
                     if wcols is None:
