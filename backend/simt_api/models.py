@@ -13,6 +13,7 @@ from typing import Any, ClassVar
 from geoalchemy2 import Geometry, WKBElement
 from sqlalchemy import (
     BigInteger,
+    Boolean,
     DateTime,
     Enum,
     Float,
@@ -198,6 +199,9 @@ class TrackPoint(Base):
     )
     speed_mps: Mapped[float | None] = mapped_column(Float)
     accel_mps2: Mapped[float | None] = mapped_column(Float)
+    #: the front was measured on the STmap in this frame (False: extrapolated or bridged;
+    #: None: written before this was recorded)
+    measured: Mapped[bool | None] = mapped_column(Boolean)
     __table_args__ = (
         Index("ix_track_points_track_frame", "track_id", "frame"),
         Index("ix_track_points_job_t", "job_id", "t"),

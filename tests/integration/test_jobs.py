@@ -74,6 +74,7 @@ def test_tracks_are_georeferenced_geojson_in_postgis(api_client, finished_job, d
 
     pts = api_client.get(f"/api/v1/tracks/{feats[0]['id']}/points").json()
     assert len(pts) == feats[0]["properties"]["n_points"]
+    assert all(isinstance(p["measured"], bool) for p in pts)
     assert all(p["lon"] is not None and p["speed_mps"] is not None for p in pts)
 
 
@@ -312,3 +313,6 @@ def test_trajectories_download_as_csv(api_client, finished_job):
     assert len({row["track_id"] for row in rows}) == n_tracks
     assert {"track_id", "scanline_id", "frame", "time_s", "s_px", "u", "v", "lon", "lat", "speed_mps"} <= set(rows[0])
     assert all(row["lon"] and row["lat"] for row in rows)
+    # measured: 1 where the front was seen on the STmap, 0 where extrapolated or bridged
+    assert {row["measured"] for row in rows} <= {"0", "1"}
+    assert sum(row["measured"] == "1" for row in rows) >= 0.5 * len(rows)

@@ -85,6 +85,8 @@ def replace_job_tracks(
         lat = list(world["lat"]) if world else None
         speed = [_f(s) for s in world["speed_mps"]] if world else None
         accel = [_f(a) for a in world["accel_mps2"]] if world else None
+        measured = getattr(tr, "measured", None)
+        meas = [bool(m) for m in measured] if measured is not None else None
         finite_speeds = [s for s in speed or [] if s is not None]
         track_rows.append(
             {
@@ -121,6 +123,7 @@ def replace_job_tracks(
                     "geom": geom,
                     "speed_mps": speed[i] if speed else None,
                     "accel_mps2": accel[i] if accel else None,
+                    "measured": meas[i] if meas else None,
                 }
             )
     if track_rows:
@@ -233,6 +236,7 @@ def track_points(db: Session, track_id: uuid.UUID) -> list[dict[str, Any]]:
             TrackPoint.geom.ST_Y().label("lat"),
             TrackPoint.speed_mps,
             TrackPoint.accel_mps2,
+            TrackPoint.measured,
         )
         .where(TrackPoint.track_id == track_id)
         .order_by(TrackPoint.frame)
@@ -248,6 +252,7 @@ def track_points(db: Session, track_id: uuid.UUID) -> list[dict[str, Any]]:
             "lat": r["lat"],
             "speed_mps": r["speed_mps"],
             "accel_mps2": r["accel_mps2"],
+            "measured": r["measured"],
         }
         for r in rows
     ]
@@ -255,6 +260,7 @@ def track_points(db: Session, track_id: uuid.UUID) -> list[dict[str, Any]]:
 
 CSV_COLUMNS = (
     "track_id", "scanline_id", "frame", "time_s", "s_px", "u", "v", "lon", "lat", "speed_mps", "accel_mps2",
+    "measured",
 )  # fmt: skip
 
 
@@ -275,7 +281,8 @@ def iter_points_csv(db: Session, job_id: uuid.UUID, *, batch: int = 5000) -> Ite
     rows = db.execute(
         text(
             "SELECT p.track_id, t.scanline_name, p.frame, p.t, p.s_px, p.u, p.v, ST_X(p.geom), ST_Y(p.geom), "
-            "p.speed_mps, p.accel_mps2 FROM track_points p JOIN tracks t ON t.id = p.track_id "
+            "p.speed_mps, p.accel_mps2, CASE WHEN p.measured THEN 1 WHEN NOT p.measured THEN 0 END "
+            "FROM track_points p JOIN tracks t ON t.id = p.track_id "
             "WHERE p.job_id = :job ORDER BY t.t_start, p.track_id, p.frame"
         ).execution_options(yield_per=batch),
         {"job": job_id},
