@@ -57,7 +57,7 @@ from pipeline.strands import (
     shadow_fringes,
     time_difference,
 )
-from pipeline.trajectory import Tracker, clean_fronts, keep_track, smooth_track
+from pipeline.trajectory import Tracker, clean_fronts, keep_track, road_position, smooth_track
 
 F64 = npt.NDArray[np.float64]
 I64 = npt.NDArray[np.int64]
@@ -933,18 +933,8 @@ def follow_leaders(
             by_lane.setdefault(t.scanline_id, []).append(i)
     for sid, idxs in by_lane.items():
         ln = lanes[sid]
-        rows_idx = np.arange(ln.length, dtype=np.float64)
-        g = ln.ground_m
         # positions along the road: metres on the ground when calibrated, else rows
-        ground = g if g is not None and bool(np.all(np.diff(g) > 0)) else None
-        metric = ground is not None
-
-        def to_x(rows: F64, ground: F64 | None = ground, idx: F64 = rows_idx) -> F64:
-            return rows if ground is None else np.interp(rows, idx, ground)
-
-        def to_rows(x: F64, ground: F64 | None = ground, idx: F64 = rows_idx) -> F64:
-            return x if ground is None else np.interp(x, ground, idx)
-
+        to_x, to_rows, metric = road_position(ln.ground_m, ln.length)
         moving = FOLLOW_MOVING_M if metric else FOLLOW_MOVING_PX
         d_step = 0.25 if metric else 0.5
         idxs.sort(key=lambda i: int(out[i].frames[int(np.argmax(out[i].det))]))

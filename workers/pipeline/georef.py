@@ -218,8 +218,6 @@ def georeference_points(
     lon, lat = to_wgs84(cal.crs, X[:, 0], X[:, 1])
     world = {"x": X[:, 0], "y": X[:, 1], "z": X[:, 2], "lon": lon, "lat": lat}
     windows = None if m_per_px is None else resolution_windows(m_per_px, params)
-    if windows is not None and windows.size != t.size:
-        raise CalibrationError(f"time_s has {t.size} samples but m_per_px has {windows.size}")
     return _with_kinematics(cal, t, world, params, windows)
 
 

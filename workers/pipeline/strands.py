@@ -133,7 +133,8 @@ def shadow_fringes(mask: U8, shadow: B, max_frac: float, ends_only: bool = False
     ndarray of bool, shape (L, T)
         Pixels to treat as background.
     """
-    sh = shadow & (mask > 0)
+    inside = mask > 0
+    sh = shadow & inside
     if not sh.any():
         return sh
     n, lab, stats, _ = cv2.connectedComponentsWithStats(mask, connectivity=8)
@@ -141,10 +142,10 @@ def shadow_fringes(mask: U8, shadow: B, max_frac: float, ends_only: bool = False
     lab_sh = lab[sh]
     shc = np.bincount(lab_sh, minlength=n).astype(np.float64)
     frac = shc / np.maximum(area, 1.0)
-    drop = shadow & ~(mask > 0)  # shadow pixels outside strands do not matter
+    drop = shadow & ~inside  # shadow pixels outside strands do not matter
     drop[sh] = frac[lab_sh] <= max_frac
     if ends_only:
-        drop &= ~(mask > 0) | run_end_fringes(mask > 0, shadow)
+        drop &= ~inside | run_end_fringes(inside, shadow)
     return drop
 
 

@@ -770,10 +770,11 @@ def smooth_track(
         k = min(len(y) - 1, max(3, round(0.3 * fps)))
         v0 = (y[k] - y[0]) / max(1, frames[k] - frames[0]) if k > 0 else 0.0
         if v0 > 0.2:
-            rows_to_g, g_to_rows = _ground_maps(ground_m)
+            rows_to_g, g_to_rows, _ = road_position(ground_m, length)
             g0, gk = rows_to_g(y[0]), rows_to_g(y[k])
             vg = (gk - g0) / max(1, frames[k] - frames[0])  # per frame, rows or metres
-            n_back = min(math.ceil(g0 / vg) if vg > 0 else 0, int(frames[0]), round(2 * fps))
+            # frames back to the first point (a whole number stays whole under rounding)
+            n_back = min(math.ceil(g0 / vg - 1e-9), int(frames[0]), round(2 * fps))
             if n_back > 0:
                 fb = np.arange(frames[0] - n_back, frames[0], dtype=np.int64)
                 yb = np.maximum(g_to_rows(np.maximum(g0 - vg * (frames[0] - fb), 0.0)), 0.0)
@@ -784,22 +785,26 @@ def smooth_track(
     return Trajectory(frames=frames, rows=y, rear_rows=rear, raw=raw, det=det)
 
 
-def _ground_maps(
-    ground_m: F64 | None,
-) -> tuple[Callable[[Any], Any], Callable[[Any], Any]]:
-    """Rows → ground distance and back (the identity when there is no ground)."""
-    if ground_m is None or ground_m.size < 2 or not np.all(np.isfinite(ground_m)):
-        return (lambda r: r), (lambda g: g)
-    idx = np.arange(ground_m.size, dtype=np.float64)
-    gm = np.maximum.accumulate(ground_m) + idx * 1e-9  # strictly increasing for the inverse
+def road_position(
+    ground_m: F64 | None, length: int
+) -> tuple[Callable[[Any], Any], Callable[[Any], Any], bool]:
+    """Rows → position along the road and back, and whether that position is in metres.
 
-    def to_g(r: Any) -> Any:
-        return np.interp(r, idx, gm)
+    Metres on the ground when ``ground_m`` (each row's ground distance from the first, when
+    calibrated) is strictly increasing; otherwise rows themselves (the identity).
+    """
+    if ground_m is None or ground_m.size != length or not bool(np.all(np.diff(ground_m) > 0)):
+        return (lambda r: r), (lambda x: x), False
+    idx = np.arange(length, dtype=np.float64)
+    g = ground_m
 
-    def to_rows(g: Any) -> Any:
-        return np.interp(g, gm, idx)
+    def to_x(rows: Any) -> Any:
+        return np.interp(rows, idx, g)
 
-    return to_g, to_rows
+    def to_rows(x: Any) -> Any:
+        return np.interp(x, g, idx)
+
+    return to_x, to_rows, True
 
 
 LEAP_PX = 4.0  # a front this far (plus twice its motion) ahead of the last one has leapt

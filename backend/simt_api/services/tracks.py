@@ -34,6 +34,8 @@ class TrackLike(Protocol):
     def v(self) -> Any: ...
     @property
     def world(self) -> Any: ...
+    @property
+    def measured(self) -> Any: ...  # per frame bool, or None when unknown
 
 
 def _f(x: Any) -> float | None:
@@ -85,8 +87,7 @@ def replace_job_tracks(
         lat = list(world["lat"]) if world else None
         speed = [_f(s) for s in world["speed_mps"]] if world else None
         accel = [_f(a) for a in world["accel_mps2"]] if world else None
-        measured = getattr(tr, "measured", None)
-        meas = [bool(m) for m in measured] if measured is not None else None
+        meas = [bool(m) for m in tr.measured] if tr.measured is not None else None
         finite_speeds = [s for s in speed or [] if s is not None]
         track_rows.append(
             {
