@@ -134,6 +134,19 @@ def test_cli_writes_outputs(clip: tuple[Path, Path], tmp_path: Path) -> None:
     # measured: 1 where the front was seen on the STmap, 0 where extrapolated or bridged
     assert {r["measured"] for r in rows} <= {"0", "1"}
     assert sum(r["measured"] == "1" for r in rows) >= 0.5 * len(rows)
+    # vehicles.csv: one row per vehicle, entering when its front reaches the first point
+    veh = list(csv.DictReader((out / "vehicles.csv").open()))
+    assert len(veh) == len(VEHICLES)
+    assert "speed_mps" not in rows[0] and "mean_speed_mps" not in veh[0]  # not calibrated
+    veh.sort(key=lambda r: float(r["first_time_s"]))
+    for r, (t0, v, _, _) in zip(veh, VEHICLES, strict=True):
+        assert r["movement"] == "eastbound"
+        assert float(r["entry_time_s"]) == pytest.approx(t0 / FPS, abs=0.2)
+        exit_frame = t0 + (187 - 4) / v
+        if exit_frame < N - 2:
+            assert float(r["exit_time_s"]) == pytest.approx(exit_frame / FPS, abs=0.2)
+        else:
+            assert r["exit_time_s"] == ""  # still on the scanline when the clip ends
     summary = json.loads((out / "summary.json").read_text())
     assert summary["frames"] == N and summary["fps"] == pytest.approx(FPS)
     assert summary["scanlines"][0]["vehicle_count"] == len(VEHICLES)

@@ -464,3 +464,46 @@ def test_process_with_calibration_reports_the_ground_resolution(gt: Path, tmp_pa
     flagged = {w["scanline_id"] for w in json.loads((rev / "summary.json").read_text())["warnings"]
                if w["code"] == "against_traffic"}  # fmt: skip
     assert len(flagged) >= len(scan["scanlines"]) / 2
+
+
+def test_vehicles_csv_events_score_as_simt_evaluate(gt: Path, tmp_path: Path) -> None:
+    """vehicles.csv: one row per track; its entry/exit times are the events `simt evaluate`
+    scores, so matching them against the truth gives the same time accuracy."""
+    run_dir = tmp_path / "veh"
+    argv = ["process", str(gt / "video.mp4"), "--scanlines", str(gt / "scanlines.json"),
+            "--calibration", str(gt / "camera.json"), "--out", str(run_dir), "--quiet",
+            "--no-stmaps"]  # fmt: skip
+    assert _run(argv) == 0
+    traj = list(csv.DictReader((run_dir / "trajectories.csv").open()))
+    veh = list(csv.DictReader((run_dir / "vehicles.csv").open()))
+    assert [v["track_id"] for v in veh] == list(dict.fromkeys(r["track_id"] for r in traj))
+    assert {"distance_m", "mean_speed_mps", "max_speed_mps"} <= set(veh[0])
+    by_id: dict[str, list[dict[str, str]]] = {}
+    for r in traj:
+        by_id.setdefault(r["track_id"], []).append(r)
+    for v in veh:
+        rows = by_id[v["track_id"]]
+        assert int(v["first_frame"]) == int(rows[0]["frame"])
+        assert int(v["last_frame"]) == int(rows[-1]["frame"])
+        if v["entry_time_s"] and v["exit_time_s"]:
+            assert float(v["travel_time_s"]) == pytest.approx(
+                float(v["exit_time_s"]) - float(v["entry_time_s"]), abs=2e-3)
+        speeds = [float(r["speed_mps"]) for r in rows if r["speed_mps"]]
+        if speeds:
+            assert float(v["max_speed_mps"]) == pytest.approx(max(speeds), abs=2e-3)
+    report = tmp_path / "report.json"
+    assert _run(["evaluate", "--truth", str(gt), "--trajectories",
+                 str(run_dir / "trajectories.csv"), "--out", str(report)]) == 0  # fmt: skip
+    total = json.loads(report.read_text())["total"]
+    truth = list(csv.DictReader((gt / "truth_events.csv").open()))
+    matched = events = 0
+    for sid in {r["scanline_id"] for r in truth}:
+        for kind in ("entry", "exit"):
+            tru = [float(r[f"{kind}_time_s"]) for r in truth
+                   if r["scanline_id"] == sid and r[f"{kind}_time_s"]]  # fmt: skip
+            det = [float(v[f"{kind}_time_s"]) for v in veh
+                   if v["scanline_id"] == sid and v[f"{kind}_time_s"]]  # fmt: skip
+            matched += len(match_times(tru, det, 0.5))
+            events += len(tru)
+    assert events == total["truth_events"] > 0
+    assert matched == total["matched_events"] > 0

@@ -1,6 +1,7 @@
 """``simt process VIDEO --scanlines SCANLINES.json --out DIR [--calibration CALIB.json]``.
 
-Writes ``DIR/trajectories.csv`` (one row per vehicle per frame), ``DIR/summary.json``,
+Writes ``DIR/trajectories.csv`` (one row per vehicle per frame), ``DIR/vehicles.csv`` (one row
+per vehicle: entry and exit times, travel time, speeds when calibrated), ``DIR/summary.json``,
 ``DIR/counts.csv`` (vehicles per scanline and interval) and ``DIR/stmaps/<scanline id>.png``
 (STmaps with the trajectories drawn).
 """
@@ -144,6 +145,34 @@ def _write_counts(path: Path, res: Any, scanlines: list[Any], bin_s: float) -> N
     )
     tmp = path.with_suffix(".csv.tmp")
     tmp.write_text(counts_csv(rows), encoding="utf-8")
+    tmp.replace(path)
+
+
+def _write_vehicles(path: Path, res: Any, scanlines: list[Any], world: bool) -> None:
+    """``vehicles.csv``: one row per vehicle (:func:`pipeline.vehicles.vehicle_rows`)."""
+    from pipeline.vehicles import VEHICLE_COLUMNS, WORLD_VEHICLE_COLUMNS, vehicle_rows
+
+    rows = vehicle_rows(
+        res.tracks,
+        {s.id: float(s.arclength()[-1]) for s in scanlines},
+        {s.id: s.movement for s in scanlines},
+        clip_s=(0.0, (res.frames - 1) / res.fps if res.fps else 0.0),
+    )
+    cols = list(VEHICLE_COLUMNS) + (list(WORLD_VEHICLE_COLUMNS) if world else [])
+
+    def cell(k: str, x: Any) -> str:
+        if x is None:
+            return ""
+        if isinstance(x, float):
+            return _fmt(x) if k.endswith(("_s", "_px", "_m", "_mps")) else f"{x:.4f}"
+        return str(x)
+
+    tmp = path.with_suffix(".csv.tmp")
+    with tmp.open("w", newline="", encoding="utf-8") as fh:
+        wr = csv.writer(fh)
+        wr.writerow(cols)
+        for r in rows:
+            wr.writerow([cell(k, r.get(k)) for k in cols])
     tmp.replace(path)
 
 
@@ -303,6 +332,7 @@ def _run(args: argparse.Namespace) -> int:
                         ]
                 wr.writerow(row)
     tmp.replace(out / "trajectories.csv")
+    _write_vehicles(out / "vehicles.csv", res, scanlines, world)
     counts = vehicle_counts(res, scanlines)
     summary = {
         "video": stream_name(source) if is_stream(source) else str(video),
