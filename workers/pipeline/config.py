@@ -174,6 +174,14 @@ class EngineParams:
     crossing_max_s: float = _f(4.0, ge=0.0, le=30.0)
     crossing_max_progress_px: float = _f(12.0, ge=0.0, le=1000.0)
     crossing_max_rows_frac: float = _f(0.5, gt=0.0, le=1.0)
+    crossing_entry_deep_frac: float = _f(
+        0.15,
+        ge=0.0,
+        le=1.0,
+        description="a short, non-progressing blob at the first point whose front is this far "
+        "into the scanline (share of its length) from its first column on is traffic crossing "
+        "there, not a vehicle coming in (0: such blobs are kept)",
+    )
 
     # --- tracking -----------------------------------------------------------------------
     min_vehicle_px: int = _f(6, ge=1, le=500)

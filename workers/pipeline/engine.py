@@ -384,6 +384,9 @@ class ScanlineEngine:
             round(p.crossing_max_rows_frac * ln.length),
             protect_left=not win.first,
             protect_right=not win.last,
+            deep_rows=max(1, round(p.crossing_entry_deep_frac * ln.length))
+            if p.crossing_entry_deep_frac > 0
+            else None,
         )
         ln.crossings += rep.crossing
         fwd, tot = motion_direction(g[:, core], mask[:, core])

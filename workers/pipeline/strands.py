@@ -228,6 +228,7 @@ def clean_blobs(
     protect_left: bool,
     protect_right: bool,
     entry_rows: int = 3,
+    deep_rows: int | None = None,
 ) -> tuple[U8, BlobReport]:
     """Remove specks and crossing vehicles.
 
@@ -238,6 +239,12 @@ def clean_blobs(
     vehicle travelling along it draws a slanted strand. Blobs touching the window's left or
     right border are kept unless that border is the start or end of the video
     (``protect_left``/``protect_right`` False), because their duration is unknown.
+
+    A blob that touches the entry rows is a crossing vehicle too (whatever the rows it
+    spans) when, besides being short and not progressing, its front is already ``deep_rows``
+    or more inside the scanline in its first columns: a vehicle coming in through the first
+    point starts there, while traffic crossing near the first point (a tall vehicle, seen
+    in perspective, covers many rows of it at once) appears at its full extent.
 
     Parameters
     ----------
@@ -264,14 +271,10 @@ def clean_blobs(
     remove |= small
     touches_l = (x == 0) & protect_left
     touches_r = (x + w >= ncols) & protect_right
-    cand = (
-        ~remove
-        & (w <= crossing_max_frames)
-        & (h <= crossing_max_rows)
-        & (y >= entry_rows)
-        & ~touches_l
-        & ~touches_r
-    )
+    short = ~remove & (w <= crossing_max_frames) & ~touches_l & ~touches_r
+    inner = (h <= crossing_max_rows) & (y >= entry_rows)
+    at_entry = (y < entry_rows) if deep_rows is not None else np.zeros(n, dtype=bool)
+    cand = short & (inner | at_entry)
     cand[0] = False
     n_cross = 0
     for k in np.flatnonzero(cand):
@@ -281,10 +284,14 @@ def clean_blobs(
         front = front[front >= 0]
         if front.size == 0:
             continue
-        prog = float(np.percentile(front[-3:], 50) - np.percentile(front[:3], 50))
-        if prog <= crossing_max_progress:
-            remove[k] = True
-            n_cross += 1
+        first = float(np.percentile(front[:3], 50))
+        prog = float(np.percentile(front[-3:], 50)) - first
+        if prog > crossing_max_progress:
+            continue
+        if not inner[k] and not (deep_rows is not None and y[k] + first >= deep_rows):
+            continue
+        remove[k] = True
+        n_cross += 1
     if not remove.any():
         return mask, BlobReport(0, 0)
     keep = ~remove

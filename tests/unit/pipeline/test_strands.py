@@ -44,6 +44,29 @@ def test_clean_blobs_removes_crossing_keeps_strand() -> None:
     np.testing.assert_array_equal(out[:, :150], m[:, :150])
 
 
+def test_crossing_at_the_first_point_is_removed_a_vehicle_coming_in_is_not() -> None:
+    rows, cols = 200, 300
+    m = np.zeros((rows, cols), np.uint8)
+    # traffic crossing near the first point: rows 0-110 at once for 30 frames, a pointed
+    # front that rises and falls (a tall vehicle seen in perspective)
+    for k, t in enumerate(range(40, 70)):
+        m[0 : 100 + min(k, 29 - k), t] = 255
+    # a vehicle coming in through the first point, then waiting (short, little progress)
+    for k, t in enumerate(range(150, 180)):
+        m[0 : min(4 + k, 12), t] = 255
+    # a vehicle driving in along the scanline
+    for t in range(200, 300):
+        m[0 : min(rows, 2 * (t - 200) + 1), t] = 255
+    out, rep = clean_blobs(m, 10, 120, 12.0, 100, protect_left=False, protect_right=False,
+                           deep_rows=30)  # fmt: skip
+    assert rep.crossing == 1
+    assert not out[:, 40:70].any()
+    np.testing.assert_array_equal(out[:, 140:], m[:, 140:])
+    # without deep_rows (the old rule) a blob at the first point is never a crossing
+    _, rep0 = clean_blobs(m, 10, 120, 12.0, 100, protect_left=False, protect_right=False)
+    assert rep0.crossing == 0
+
+
 def test_crossing_at_window_border_is_kept_when_duration_unknown() -> None:
     m = np.zeros((100, 50), np.uint8)
     m[40:70, 30:50] = 255
