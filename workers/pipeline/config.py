@@ -268,6 +268,13 @@ class EngineParams:
         "the ground (front to front, less than the shortest car) are one vehicle (0: off; "
         "motorcycles riding staggered in one lane would be merged)",
     )
+    moving_min_headway_s: float = _f(
+        0.15,
+        ge=0.0,
+        le=3.0,
+        description="...plus the road the pair drives in this time (no driver follows that "
+        "close: at 10 m/s fronts under 3 + 1.5 m apart are one vehicle; 0: speed-blind)",
+    )
     standing_min_spacing_m: float = _f(
         4.5,
         ge=0.0,

@@ -474,8 +474,9 @@ class ScanlineEngine:
             )
         if self.camera is not None and p.moving_min_spacing_m > 0:
             out = merge_moving_edges(
-                out, self.camera, p.moving_min_spacing_m, max(2, round(self.fps))
-            )
+                out, self.camera, p.moving_min_spacing_m, max(2, round(self.fps)),
+                headway_frames=p.moving_min_headway_s * self.fps,
+            )  # fmt: skip
         if p.dedup_enabled and len(self._lanes) > 1:
             diag = self._diagonal()
             out = deduplicate(
@@ -796,23 +797,26 @@ def merge_inner_edges(
 
 def merge_moving_edges(
     tracks: list[EngineTrack], camera: Camera, min_spacing_m: float, min_frames: int,
-    stride: int = 3,
+    stride: int = 3, headway_frames: float = 0.0,
 ) -> list[EngineTrack]:  # fmt: skip
     """Two fronts of one lane that drive together closer than any car is long are one vehicle.
 
     The moving counterpart of :func:`merge_standing_edges`, with the same parameters: over the
     frames where both fronts move (at least ``min_frames``), their pixels are located on the
     ground; when the median distance is below ``min_spacing_m`` (front to front, less than the
-    shortest car), the two tracks follow one vehicle (an inner edge of it, its shadow, a second
-    track on its strand). The track with more of the vehicle's events, then more strand
-    evidence, is kept and takes the other's entry or exit when only the other has it
-    (:func:`_absorb`).
+    shortest car) plus the distance driven in ``headway_frames`` (no driver follows closer
+    than a short car and that time gap at speed), the two tracks follow one vehicle (an inner
+    edge of it, its shadow, a second track on its strand). The track with more of the
+    vehicle's events, then more strand evidence, is kept and takes the other's entry or exit
+    when only the other has it (:func:`_absorb`).
     """
 
     def driving(si: F64, sj: F64) -> npt.NDArray[np.bool_]:
         return (np.gradient(si) >= MOVING_PX) & (np.gradient(sj) >= MOVING_PX)
 
-    return _merge_close_fronts(tracks, camera, min_spacing_m, min_frames, stride, driving)
+    return _merge_close_fronts(
+        tracks, camera, min_spacing_m, min_frames, stride, driving, headway_frames=headway_frames
+    )
 
 
 def merge_standing_edges(
@@ -868,10 +872,12 @@ def _merge_close_fronts(
     stride: int,
     together: Callable[[F64, F64], npt.NDArray[np.bool_]],
     apart: Callable[[EngineTrack, EngineTrack], bool] | None = None,
+    headway_frames: float = 0.0,
 ) -> list[EngineTrack]:
-    """Merge pairs of one lane whose fronts are closer than ``min_spacing_m`` on the ground
-    over at least ``min_frames`` common frames selected by ``together`` (shared by
-    :func:`merge_standing_edges` and :func:`merge_moving_edges`)."""
+    """Merge pairs of one lane whose fronts are closer than ``min_spacing_m`` (plus the
+    ground the pair drives in ``headway_frames``) on the ground over at least ``min_frames``
+    common frames selected by ``together`` (shared by :func:`merge_standing_edges` and
+    :func:`merge_moving_edges`)."""
     from pipeline.georef import metres_per_unit  # pyproj: only when calibrated
 
     mpu = metres_per_unit(camera.crs)
@@ -896,11 +902,17 @@ def _merge_close_fronts(
         if int(sel.sum()) < min_frames:
             continue
         k = np.flatnonzero(sel)[::stride]
-        gi = located(i)[si][k]
-        gj = located(j)[sj][k]
-        d = np.linalg.norm(gi - gj, axis=1) * mpu
-        d = d[np.isfinite(d)]
-        if d.size < 2 or float(np.median(d)) >= min_spacing_m:
+        gi = located(i)[si]
+        gj = located(j)[sj]
+        d = np.linalg.norm(gi[k] - gj[k], axis=1) * mpu
+        limit = np.full(d.shape, min_spacing_m)
+        if headway_frames > 0 and gi.shape[0] > 1:
+            # metres per frame of the pair, at each sampled frame
+            step = 0.5 * (np.linalg.norm(np.gradient(gi, axis=0), axis=1)
+                          + np.linalg.norm(np.gradient(gj, axis=0), axis=1)) * mpu  # fmt: skip
+            limit = limit + headway_frames * step[k]
+        ok = np.isfinite(d) & np.isfinite(limit)
+        if ok.sum() < 2 or float(np.median(d[ok] - limit[ok])) >= 0.0:
             continue
         keep, gone = (i, j) if _events_evidence(ti) >= _events_evidence(tj) else (j, i)
         drop[gone] = True

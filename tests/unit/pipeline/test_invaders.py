@@ -216,3 +216,20 @@ def test_driving_fronts_closer_than_a_car_are_one_vehicle() -> None:
     wait = _lane_track(cam, np.full(90, 20.0), False, 10.0)
     wait2 = _lane_track(cam, np.full(90, 19.0), False, 10.0)
     assert len(merge_moving_edges([wait, wait2], cam, 3.0, 30)) == 2
+
+
+def test_driving_fronts_too_close_for_their_speed_are_one_vehicle() -> None:
+    from pipeline.engine import merge_moving_edges
+
+    cam = _camera()
+    y = np.linspace(0.0, 40.0, 120)  # 10 m/s at 30 fps
+    real = _lane_track(cam, y + 4.0, True, 100.0)
+    # a second edge of the same vehicle, 4 m behind its front all the way
+    edge = _lane_track(cam, y, True, 50.0)
+    # speed-blind (3 m): kept as two; with 0.15 s at 10 m/s (3 + 1.5 m): one vehicle
+    assert len(merge_moving_edges([real, edge], cam, 3.0, 30)) == 2
+    out = merge_moving_edges([real, edge], cam, 3.0, 30, headway_frames=0.15 * 30)
+    assert len(out) == 1
+    # a follower 12 m behind at 10 m/s (0.75 s behind a 4.5 m car: close, but a car)
+    follower = _lane_track(cam, y - 8.0, True, 50.0)
+    assert len(merge_moving_edges([real, follower], cam, 3.0, 30, headway_frames=0.15 * 30)) == 2
