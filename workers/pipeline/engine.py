@@ -805,7 +805,8 @@ def merge_moving_edges(
     frames where both fronts move (at least ``min_frames``), their pixels are located on the
     ground; when the median distance is below ``min_spacing_m`` (front to front, less than the
     shortest car) plus the distance driven in ``headway_frames`` (no driver follows closer
-    than a short car and that time gap at speed), the two tracks follow one vehicle (an inner
+    than a short car and that time gap at speed) less what two pixels of front position cover
+    there (never below ``min_spacing_m``), the two tracks follow one vehicle (an inner
     edge of it, its shadow, a second track on its strand). The track with more of the
     vehicle's events, then more strand evidence, is kept and takes the other's entry or exit
     when only the other has it (:func:`_absorb`).
@@ -908,9 +909,16 @@ def _merge_close_fronts(
         limit = np.full(d.shape, min_spacing_m)
         if headway_frames > 0 and gi.shape[0] > 1:
             # metres per frame of the pair, at each sampled frame
-            step = 0.5 * (np.linalg.norm(np.gradient(gi, axis=0), axis=1)
-                          + np.linalg.norm(np.gradient(gj, axis=0), axis=1)) * mpu  # fmt: skip
-            limit = limit + headway_frames * step[k]
+            gsi = np.linalg.norm(np.gradient(gi, axis=0), axis=1) * mpu
+            gsj = np.linalg.norm(np.gradient(gj, axis=0), axis=1) * mpu
+            # ... less what two pixels of front position cover there (far from the camera a
+            # pixel is most of a metre: the distance is not known better than that)
+            pi = np.hypot(np.gradient(ti.u[si]), np.gradient(ti.v[si]))
+            pj = np.hypot(np.gradient(tj.u[sj]), np.gradient(tj.v[sj]))
+            with np.errstate(invalid="ignore", divide="ignore"):
+                mpp = np.fmax(np.where(pi > 0.3, gsi / pi, np.nan), np.where(pj > 0.3, gsj / pj, np.nan))
+            extra = headway_frames * 0.5 * (gsi + gsj) - 2.0 * mpp
+            limit = limit + np.clip(np.nan_to_num(extra[k], nan=0.0), 0.0, None)
         ok = np.isfinite(d) & np.isfinite(limit)
         if ok.sum() < 2 or float(np.median(d[ok] - limit[ok])) >= 0.0:
             continue
