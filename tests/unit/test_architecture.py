@@ -77,3 +77,15 @@ def test_api_never_loads_opencv_or_the_pipeline() -> None:
     )
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=False)
     assert r.returncode == 0, r.stdout + r.stderr
+
+
+def test_uncalibrated_outputs_do_not_import_scipy_optimize() -> None:
+    """The per-vehicle table reads events as `simt evaluate` does, without its 0.3 s import
+    of scipy.optimize (the matching), which `simt process` would pay on every run."""
+    code = (
+        "import sys, pipeline.vehicles, pipeline.engine\n"
+        "bad = [m for m in sys.modules if m.startswith('scipy.optimize')]\n"
+        "print(bad); sys.exit(1 if bad else 0)"
+    )
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=False)
+    assert r.returncode == 0, r.stdout + r.stderr

@@ -27,7 +27,6 @@ from typing import Any
 
 import numpy as np
 import numpy.typing as npt
-from scipy.optimize import linear_sum_assignment
 
 FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.int64]
@@ -267,6 +266,8 @@ def match_times(
     -------
     list of (truth index, detected index, |dt|)
     """
+    from scipy.optimize import linear_sum_assignment  # 0.3 s to import: only when scoring
+
     if len(truth) == 0 or len(detected) == 0:
         return []
     a = np.asarray(truth, dtype=np.float64)[:, None]
@@ -294,6 +295,8 @@ def match_tracks(
     -------
     list of (truth index, detected index)
     """
+    from scipy.optimize import linear_sum_assignment
+
     if not truth or not detected:
         return []
     f0 = min(int(min(t.frame.min() for t in truth)), int(min(d.frame.min() for d in detected)))
