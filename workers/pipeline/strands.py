@@ -244,7 +244,9 @@ def clean_blobs(
     spans) when, besides being short and not progressing, its front is already ``deep_rows``
     or more inside the scanline in its first columns: a vehicle coming in through the first
     point starts there, while traffic crossing near the first point (a tall vehicle, seen
-    in perspective, covers many rows of it at once) appears at its full extent.
+    in perspective, covers many rows of it at once) appears at its full extent. Its front must
+    not recede by ``deep_rows`` or more either: that is a vehicle driving out through the first
+    point (a scanline drawn against the traffic, which the direction score is there to tell).
 
     Parameters
     ----------
@@ -288,7 +290,11 @@ def clean_blobs(
         prog = float(np.percentile(front[-3:], 50)) - first
         if prog > crossing_max_progress:
             continue
-        if not inner[k] and not (deep_rows is not None and y[k] + first >= deep_rows):
+        if not inner[k] and not (
+            deep_rows is not None
+            and y[k] + first >= deep_rows
+            and prog > -deep_rows  # not a vehicle driving out through the first point
+        ):
             continue
         remove[k] = True
         n_cross += 1

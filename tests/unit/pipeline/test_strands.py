@@ -57,11 +57,14 @@ def test_crossing_at_the_first_point_is_removed_a_vehicle_coming_in_is_not() -> 
     # a vehicle driving in along the scanline
     for t in range(200, 300):
         m[0 : min(rows, 2 * (t - 200) + 1), t] = 255
+    # a vehicle driving out through the first point (a scanline drawn against the traffic)
+    for k, t in enumerate(range(100, 130)):
+        m[0 : max(1, 110 - 4 * k), t] = 255
     out, rep = clean_blobs(m, 10, 120, 12.0, 100, protect_left=False, protect_right=False,
                            deep_rows=30)  # fmt: skip
     assert rep.crossing == 1
     assert not out[:, 40:70].any()
-    np.testing.assert_array_equal(out[:, 140:], m[:, 140:])
+    np.testing.assert_array_equal(out[:, 100:], m[:, 100:])
     # without deep_rows (the old rule) a blob at the first point is never a crossing
     _, rep0 = clean_blobs(m, 10, 120, 12.0, 100, protect_left=False, protect_right=False)
     assert rep0.crossing == 0
