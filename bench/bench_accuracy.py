@@ -10,6 +10,11 @@ It also breaks the truth events down by kind (entry, exit) and by how fast the v
 crosses the point (under 1, 1-3, 3 or more px/frame: a car creeping into a queue that reaches
 back beyond the scanline crosses its first point at a fraction of a pixel per frame), with how
 many were matched and why the others were lost.
+
+Then the loss budget (:func:`loss_budget`: truth events with a detected event 0.5–2 s away or
+none within 2 s, the vehicles no track follows by their passage, detected events and tracks
+that match nothing) and the whole-chain speed error pooled over the tracks of all seeds
+(``bench_calibration.py --chain`` scores one scene the same way).
 """
 
 from __future__ import annotations
@@ -125,6 +130,69 @@ def event_resolutions(scene: Path, events_csv: Path) -> list[tuple[str, str, str
     return out
 
 
+def loss_budget(scene: Path, trajectories: Path, events_csv: Path) -> Counter[str]:
+    """Where one scene's time accuracy is lost (pooled and printed by :func:`main`).
+
+    Truth events are matched to detected ones as ``simt evaluate`` matches them (±0.5 s, one
+    to one, the clip rule); the ones left are matched again at ±2 s (``near``: a detected
+    event of the right kind is there, but mistimed) or not (``none``). Truth events no track
+    follows (``no_track`` in ``events.csv``) are split by their vehicle's passage: it waits
+    for more than a tenth of it (true ground speed under 0.5 m/s), it lasts under 5 s, or
+    other. Detected tracks that follow no truth vehicle within the 25 px gate are counted,
+    and the detected events that match no truth event.
+    """
+    from pipeline.evaluate import match_times, match_tracks, track_events
+    from simt.commands.evaluate import load_inputs
+
+    inp = load_inputs(scene, trajectories)
+    t0, t1 = inp["clip_range_s"]
+    c: Counter[str] = Counter()
+    for sid, length in inp["lengths"].items():
+        det_tracks = [d for d in inp["detected_tracks"] if d.scanline_id == sid]
+        truth_tracks = [t for t in inp["truth_tracks"] if t.scanline_id == sid]
+        c["tracks"] += len(det_tracks)
+        c["tracks following no vehicle"] += len(det_tracks) - len(
+            match_tracks(truth_tracks, det_tracks, 25.0)
+        )
+        events = [track_events(d, length) for d in det_tracks]
+        for k, kind in enumerate(("entry", "exit")):
+            det = [e[k] for e in events if e[k] is not None and t0 < e[k] <= t1 + 1e-6]
+            tru = [e.time_s for e in inp["truth_events"] if e.scanline_id == sid and e.kind == kind]
+            m = match_times(tru, det, 0.5)
+            rest_t = sorted(set(range(len(tru))) - {i for i, _, _ in m})
+            rest_d = sorted(set(range(len(det))) - {j for _, j, _ in m})
+            near = match_times([tru[i] for i in rest_t], [det[j] for j in rest_d], 2.0)
+            c["truth events"] += len(tru)
+            c["matched"] += len(m)
+            c["near"] += len(near)
+            c["none"] += len(rest_t) - len(near)
+            c["detected events unmatched"] += len(rest_d)
+            c["detected events with no truth within 2 s"] += len(rest_d) - len(near)
+    # the vehicles no track follows, by their passage (true ground speed from truth.csv)
+    pts: dict[tuple[str, str], list[tuple[float, float, float]]] = {}
+    with (scene / "truth.csv").open(newline="") as fh:
+        for r in csv.DictReader(fh):
+            pts.setdefault((r["vehicle_id"], r["scanline_id"]), []).append(
+                (float(r["time_s"]), float(r["x"]), float(r["y"]))
+            )
+    with events_csv.open(newline="") as fh:
+        for r in csv.DictReader(fh):
+            if r["outcome"] != "no_track":
+                continue
+            a = np.array(sorted(pts.get((r["vehicle_id"], r["scanline_id"]), [])))
+            if a.shape[0] < 3:
+                c["no_track: under 5 s"] += 1
+                continue
+            v = np.hypot(np.gradient(a[:, 1], a[:, 0]), np.gradient(a[:, 2], a[:, 0]))
+            if float(np.mean(v < 0.5)) > 0.1:
+                c["no_track: waits"] += 1
+            elif a[-1, 0] - a[0, 0] < 5.0:
+                c["no_track: under 5 s"] += 1
+            else:
+                c["no_track: other"] += 1
+    return c
+
+
 def _print_breakdown(
     title: str, counts: Counter[tuple[str, str, str]], rows: list[tuple[str, tuple[str, str]]]
 ) -> None:
@@ -153,6 +221,8 @@ def main() -> int:
     ap.add_argument("--params", type=Path, default=None, help="EngineParams overrides for simt process")
     args = ap.parse_args()
 
+    from bench_calibration import chain_errors  # the whole-chain scoring of --chain
+
     simt = [sys.executable, "-m", "simt"]
     work = args.work or Path(tempfile.mkdtemp(prefix="simt-acc-"))
     rows = []
@@ -161,6 +231,9 @@ def main() -> int:
     by_speed: Counter[tuple[str, str, str]] = Counter()
     by_passage: Counter[tuple[str, str, str]] = Counter()
     by_res: Counter[tuple[str, str, str]] = Counter()
+    budget: Counter[str] = Counter()
+    chain: list[float] = []
+    chain_measured: list[float] = []
     for seed in args.seeds:
         scene = work / f"seed{seed}"
         t0 = time.perf_counter()
@@ -177,6 +250,10 @@ def main() -> int:
         by_speed.update(event_speeds(scene, scene / "events.csv"))
         by_passage.update(event_passages(scene, scene / "events.csv"))
         by_res.update(event_resolutions(scene, scene / "events.csv"))
+        budget.update(loss_budget(scene, scene / "run" / "trajectories.csv", scene / "events.csv"))
+        per_track, per_track_measured = chain_errors(scene, scene / "run" / "trajectories.csv")
+        chain += per_track
+        chain_measured += per_track_measured
         per = json.loads((scene / "eval.json").read_text())["scanlines"]
         err = sum(abs(s["detected_count"] - s["truth_count"]) for s in per)
         pooled["truth"] += total["truth_count"]
@@ -224,7 +301,14 @@ def main() -> int:
         "events_by_ground_resolution": [
             {"kind": k, "resolution": c, "outcome": o, "n": n} for (k, c, o), n in sorted(by_res.items())
         ],
-        "targets": {"count_accuracy": 0.97, "time_accuracy": 0.95},
+        "loss_budget": dict(budget),
+        "whole_chain_speed_error_pct": {
+            "tracks": len(chain),
+            "median": float(np.median(chain)) if chain else None,
+            "share_under_3pct": float(np.mean(np.asarray(chain) < 3.0)) if chain else None,
+            "median_measured_only": float(np.median(chain_measured)) if chain_measured else None,
+        },
+        "targets": {"count_accuracy": 0.97, "time_accuracy": 0.95, "speed_error_pct": 3.0},
     }
     print(
         f"pooled: count accuracy {100 * summary['pooled_count_accuracy_total']:.2f} % (total), "
@@ -252,6 +336,25 @@ def main() -> int:
         by_res,
         [(f"{k:5} {c:>14}", (k, c)) for k in kinds for _, c in (*RESOLUTION_CLASSES, (0, "unknown"))],
     )
+    n_t = max(1, budget["truth events"])
+    print(
+        f"loss budget: of {budget['truth events']} truth events {budget['matched']} matched "
+        f"(±0.5 s), {budget['near']} ({100 * budget['near'] / n_t:.1f} %) have a detected event "
+        f"0.5–2 s away, {budget['none']} ({100 * budget['none'] / n_t:.1f} %) none within 2 s; "
+        f"no track follows the vehicle of {sum(n for k, n in budget.items() if k.startswith('no_track'))}"
+        f" (it waits: {budget['no_track: waits']}, passage under 5 s: "
+        f"{budget['no_track: under 5 s']}, other: {budget['no_track: other']}); "
+        f"{budget['detected events unmatched']} detected events match no truth event "
+        f"({budget['detected events with no truth within 2 s']} none within 2 s); "
+        f"{budget['tracks following no vehicle']} of {budget['tracks']} tracks follow no vehicle"
+    )
+    wc = summary["whole_chain_speed_error_pct"]
+    if wc["tracks"]:
+        print(
+            f"whole chain, pooled over tracks: median of each track's median |speed error| "
+            f"{wc['median']:.2f} % over {wc['tracks']} tracks ({100 * wc['share_under_3pct']:.0f} % "
+            f"of them under 3 %; measured samples only {wc['median_measured_only'] or 0:.2f} %)"
+        )
     if args.json:
         args.json.write_text(json.dumps(summary, indent=2))
     return 0

@@ -415,6 +415,51 @@ def _truth_tracks(folder: Path) -> dict[tuple[str, str], np.ndarray]:
     return {k: np.array(sorted(v)) for k, v in groups.items() if len(v) >= 31}
 
 
+def chain_errors(
+    folder: Path, traj: Path, truth: dict[tuple[str, str], np.ndarray] | None = None
+) -> tuple[list[float], list[float]]:
+    """Whole-chain speed errors of a ``simt process`` run on a ``simt synth`` scene.
+
+    Each detected track is matched to the truth vehicle of its scanline it shares most frames
+    with (at least 10, median ``|s_px|`` difference under 25 px). Returns, per matched track,
+    the median ``|speed error|`` in % over its samples whose true speed exceeds 2 m/s (at least
+    10), and the same over its ``measured = 1`` samples only.
+    """
+    import csv
+
+    truth = _truth_tracks(folder) if truth is None else truth
+    det: dict[tuple[str, str], list[tuple[float, float, float, float]]] = {}
+    with traj.open() as fh:
+        for r in csv.DictReader(fh):
+            det.setdefault((r["track_id"], r["scanline_id"]), []).append(
+                (float(r["frame"]), float(r["s_px"]),
+                 float(r["speed_mps"]) if r["speed_mps"] else float("nan"),
+                 0.0 if r.get("measured") == "0" else 1.0))  # fmt: skip
+    per2: list[float] = []
+    per_meas: list[float] = []
+    for (_, sl), v in det.items():
+        d = np.array(sorted(v))
+        best = None
+        for (_, sl2), g in truth.items():
+            if sl2 != sl:
+                continue
+            _, ia, ib = np.intersect1d(d[:, 0], g[:, 0], return_indices=True)
+            if len(ia) >= 10 and np.median(np.abs(d[ia, 1] - g[ib, 2])) < 25 and (
+                    best is None or len(ia) > len(best[0])):  # fmt: skip
+                best = (ia, ib, g)
+        if best is None:
+            continue
+        ia, ib, g = best
+        vt = np.hypot(np.gradient(g[:, 5], g[:, 1]), np.gradient(g[:, 6], g[:, 1]))[ib]
+        ok = (vt > 2.0) & np.isfinite(d[ia, 2])
+        if ok.sum() >= 10:
+            per2.append(float(np.median(np.abs(d[ia, 2][ok] - vt[ok]) / vt[ok] * 100)))
+        okm = ok & (d[ia, 3] > 0)
+        if okm.sum() >= 10:
+            per_meas.append(float(np.median(np.abs(d[ia, 2][okm] - vt[okm]) / vt[okm] * 100)))
+    return per2, per_meas
+
+
 def bench_chain(folder: Path) -> None:
     """Speeds on a ``simt synth`` scene: truth pixels → georef, and the whole chain.
 
@@ -422,7 +467,6 @@ def bench_chain(folder: Path) -> None:
     ``simt process folder/video.mp4 --scanlines folder/scanlines.json --calibration
     folder/camera.json --out folder/out``) the whole chain is scored as well.
     """
-    import csv
 
     cal = json.loads((folder / "camera.json").read_text())
     truth = _truth_tracks(folder)
@@ -466,35 +510,7 @@ def bench_chain(folder: Path) -> None:
                      len(per_fm), float(np.median(per_fm)), float(np.percentile(per_fm, 90))])
     traj = folder / "out" / "trajectories.csv"
     if traj.is_file():
-        det: dict[tuple[str, str], list[tuple[float, float, float]]] = {}
-        with traj.open() as fh:
-            for r in csv.DictReader(fh):
-                det.setdefault((r["track_id"], r["scanline_id"]), []).append(
-                    (float(r["frame"]), float(r["s_px"]),
-                     float(r["speed_mps"]) if r["speed_mps"] else float("nan"),
-                     0.0 if r.get("measured") == "0" else 1.0))
-        per2: list[float] = []
-        per_meas: list[float] = []
-        for (_, sl), v in det.items():
-            d = np.array(sorted(v))
-            best = None
-            for (_, sl2), g in truth.items():
-                if sl2 != sl:
-                    continue
-                _, ia, ib = np.intersect1d(d[:, 0], g[:, 0], return_indices=True)
-                if len(ia) >= 10 and np.median(np.abs(d[ia, 1] - g[ib, 2])) < 25 and (
-                        best is None or len(ia) > len(best[0])):
-                    best = (ia, ib, g)
-            if best is None:
-                continue
-            ia, ib, g = best
-            vt = np.hypot(np.gradient(g[:, 5], g[:, 1]), np.gradient(g[:, 6], g[:, 1]))[ib]
-            ok = (vt > 2.0) & np.isfinite(d[ia, 2])
-            if ok.sum() >= 10:
-                per2.append(float(np.median(np.abs(d[ia, 2][ok] - vt[ok]) / vt[ok] * 100)))
-            okm = ok & (d[ia, 3] > 0)
-            if okm.sum() >= 10:
-                per_meas.append(float(np.median(np.abs(d[ia, 2][okm] - vt[okm]) / vt[okm] * 100)))
+        per2, per_meas = chain_errors(folder, traj, truth)
         if per2:
             rows.append(["whole chain: video → STmap → tracks → world (simt process)", len(per2),
                          float(np.median(per2)), float(np.percentile(per2, 90))])
