@@ -130,7 +130,9 @@ def event_resolutions(scene: Path, events_csv: Path) -> list[tuple[str, str, str
     return out
 
 
-def loss_budget(scene: Path, trajectories: Path, events_csv: Path) -> Counter[str]:
+def loss_budget(
+    scene: Path, trajectories: Path, events_csv: Path, total: dict[str, Any]
+) -> Counter[str]:
     """Where one scene's time accuracy is lost (pooled and printed by :func:`main`).
 
     Truth events are matched to detected ones as ``simt evaluate`` matches them (±0.5 s, one
@@ -138,25 +140,23 @@ def loss_budget(scene: Path, trajectories: Path, events_csv: Path) -> Counter[st
     event of the right kind is there, but mistimed) or not (``none``). Truth events no track
     follows (``no_track`` in ``events.csv``) are split by their vehicle's passage: it waits
     for more than a tenth of it (true ground speed under 0.5 m/s), it lasts under 5 s, or
-    other. Detected tracks that follow no truth vehicle within the 25 px gate are counted,
-    and the detected events that match no truth event.
+    other. Detected tracks that follow no truth vehicle within the 25 px gate (from the
+    scene's ``simt evaluate`` report ``total``) are counted, and the detected events that match
+    no truth event.
     """
-    from pipeline.evaluate import match_times, match_tracks, track_events
+    from pipeline.evaluate import in_clip, match_times, track_events
     from simt.commands.evaluate import load_inputs
 
     inp = load_inputs(scene, trajectories)
-    t0, t1 = inp["clip_range_s"]
+    clip = inp["clip_range_s"]
     c: Counter[str] = Counter()
+    c["tracks"] += total["detected_count"]
+    c["tracks following no vehicle"] += total["detected_count"] - total["matched_tracks"]
     for sid, length in inp["lengths"].items():
         det_tracks = [d for d in inp["detected_tracks"] if d.scanline_id == sid]
-        truth_tracks = [t for t in inp["truth_tracks"] if t.scanline_id == sid]
-        c["tracks"] += len(det_tracks)
-        c["tracks following no vehicle"] += len(det_tracks) - len(
-            match_tracks(truth_tracks, det_tracks, 25.0)
-        )
         events = [track_events(d, length) for d in det_tracks]
         for k, kind in enumerate(("entry", "exit")):
-            det = [e[k] for e in events if e[k] is not None and t0 < e[k] <= t1 + 1e-6]
+            det = [e[k] for e in events if e[k] is not None and in_clip(e[k], clip)]
             tru = [e.time_s for e in inp["truth_events"] if e.scanline_id == sid and e.kind == kind]
             m = match_times(tru, det, 0.5)
             rest_t = sorted(set(range(len(tru))) - {i for i, _, _ in m})
@@ -250,7 +250,9 @@ def main() -> int:
         by_speed.update(event_speeds(scene, scene / "events.csv"))
         by_passage.update(event_passages(scene, scene / "events.csv"))
         by_res.update(event_resolutions(scene, scene / "events.csv"))
-        budget.update(loss_budget(scene, scene / "run" / "trajectories.csv", scene / "events.csv"))
+        budget.update(
+            loss_budget(scene, scene / "run" / "trajectories.csv", scene / "events.csv", total)
+        )
         per_track, per_track_measured = chain_errors(scene, scene / "run" / "trajectories.csv")
         chain += per_track
         chain_measured += per_track_measured

@@ -214,6 +214,15 @@ def track_events(
     )
 
 
+def in_clip(time_s: float, clip_range_s: tuple[float, float] | None) -> bool:
+    """Did an event at ``time_s`` happen inside the clip ``(t0, t1]`` (always, without one)?
+
+    A front already at the first point in the first frame entered before the clip; an exit
+    extrapolated past the last frame did not happen in it.
+    """
+    return clip_range_s is None or clip_range_s[0] < time_s <= clip_range_s[1] + 1e-6
+
+
 def _step_px(s: FloatArray, first: bool) -> float:
     """Per-sample displacement at the start (end) of a track."""
     if s.size < 2:
@@ -424,9 +433,7 @@ def evaluate(
             for kind, val in (("entry", en), ("exit", ex)):
                 if val is None:
                     continue
-                if clip_range_s is not None and not (
-                    clip_range_s[0] < val <= clip_range_s[1] + 1e-6
-                ):
+                if not in_clip(val, clip_range_s):
                     continue
                 det_ev[kind].append((val, d.id))
         pairs = match_tracks(t_sl, d_sl, gate_px)

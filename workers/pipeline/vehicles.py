@@ -16,7 +16,7 @@ from typing import Any, Protocol
 
 import numpy as np
 
-from pipeline.evaluate import Track, track_events
+from pipeline.evaluate import Track, in_clip, track_events
 
 #: columns of ``vehicles.csv``; the last three only when the camera is calibrated
 VEHICLE_COLUMNS = (
@@ -62,9 +62,8 @@ def vehicle_rows(
     movements : mapping, optional
         Scanline id → movement label.
     clip_s : (t0, t1), optional
-        Time span of the video: an entry or exit outside ``(t0, t1]`` is not reported (a
-        front already at the first point in the first frame entered before the video; an
-        exit extrapolated past the last frame did not happen in it).
+        Time span of the video: an entry or exit outside ``(t0, t1]`` is not reported, by
+        the rule of ``simt evaluate`` (:func:`pipeline.evaluate.in_clip`).
 
     Returns
     -------
@@ -88,10 +87,8 @@ def vehicle_rows(
             continue
         length = float(lengths_px[t.scanline_id])
         entry, exit_ = track_events(Track(t.track_id, t.scanline_id, frame, time_s, s_px), length)
-        if clip_s is not None:
-            t0, t1 = clip_s
-            entry = entry if entry is not None and t0 < entry <= t1 + 1e-6 else None
-            exit_ = exit_ if exit_ is not None and t0 < exit_ <= t1 + 1e-6 else None
+        entry = entry if entry is not None and in_clip(entry, clip_s) else None
+        exit_ = exit_ if exit_ is not None and in_clip(exit_, clip_s) else None
         ok = np.isfinite(s_px)
         meas = t.measured
         row: dict[str, Any] = {
