@@ -108,6 +108,14 @@ class EngineParams:
         le=0.5,
         description="... or this fraction of the scanline, when wider (a pole near the camera)",
     )
+    occluder_wide_frac: float = _f(
+        0.1,
+        ge=0.0,
+        le=0.5,
+        description="a wider blind spot, up to this fraction of the scanline, is filled when it "
+        "stays motionless whenever the traffic around it moves (a pole close to the camera; a "
+        "waiting car moves when its queue leaves)",
+    )
 
     # --- Algorithm 2: shadows -----------------------------------------------------------
     shadow_enabled: bool = True
@@ -281,6 +289,13 @@ class EngineParams:
         le=20.0,
         description="with a calibrated camera: waiting fronts of one lane closer than this on "
         "the ground are one vehicle (0: off)",
+    )
+    covered_entry_s: float = _f(
+        5.0,
+        ge=0.0,
+        le=600.0,
+        description="a late track nobody lost upstream is kept when it drives out and, at its "
+        "birth, a front that had not moved for this long stood inside its run (0: off)",
     )
     late_births: bool = _f(
         True,

@@ -323,7 +323,15 @@ class ScanlineEngine:
         # blind spots: rows hidden by a static occluder (pole, mast arm) cut every strand
         if p.occluder_fill:
             widest = max(p.occluder_max_rows, round(p.occluder_max_frac * ln.length))
-            occ = occluded_rows(g, core, p.diff_dt, p.diff_threshold, widest)
+            occ = occluded_rows(
+                g,
+                core,
+                p.diff_dt,
+                p.diff_threshold,
+                widest,
+                wide_rows=round(p.occluder_wide_frac * ln.length),
+                chunk_cols=max(1, round(2.0 * fps)),
+            )
             if occ.any():
                 g = fill_rows(g, occ)
                 if c is not None:

@@ -399,6 +399,8 @@ def occluded_rows(
     max_rows: int,
     ratio: float = 0.25,
     min_activity: float = 0.004,
+    wide_rows: int = 0,
+    chunk_cols: int = 60,
 ) -> B:
     """Rows hidden by a static occluder: blocks of motionless rows inside moving traffic.
 
@@ -412,6 +414,12 @@ def occluded_rows(
     vehicles are not blind spots: vehicles arrive at and leave their rows, and a queue is
     longer than ``max_rows``.
 
+    A block wider than ``max_rows`` but at most ``wide_rows`` (a pole close to the camera) is
+    a blind spot only if it also stays motionless *whenever* the traffic around it moves: in
+    at most one ``chunk_cols`` stretch of columns in which both sides are active does it show
+    more than ``ratio`` times their motion. A waiting car of a queue is as motionless on
+    average, but its rows move with the traffic when the queue leaves.
+
     Parameters
     ----------
     g : ndarray of uint8, shape (L, T)
@@ -420,6 +428,10 @@ def occluded_rows(
     dt, thrld : int
     max_rows : int
     ratio, min_activity : float
+    wide_rows : int
+        Widest block accepted with the per-stretch test (0: none wider than ``max_rows``).
+    chunk_cols : int
+        Columns per stretch of that test (about 2 s).
 
     Returns
     -------
@@ -432,10 +444,14 @@ def occluded_rows(
         return out
     si = sub[:, ::2].astype(np.int16) if n > 400 else sub.astype(np.int16)
     d = max(1, dt // 2) if n > 400 else dt
-    act = (np.abs(si[:, d:] - si[:, :-d]) >= thrld).mean(axis=1)
+    moved = np.abs(si[:, d:] - si[:, :-d]) >= thrld
+    act = moved.mean(axis=1)
     L = act.shape[0]
+    widest = max(max_rows, wide_rows)
     side = 2 * max_rows
     low = act < max(min_activity, ratio * float(np.median(act)))
+    chunk = max(1, chunk_cols // 2 if n > 400 else chunk_cols)
+    nch = moved.shape[1] // chunk
     r = 0
     while r < L:
         if not low[r]:
@@ -445,16 +461,36 @@ def occluded_rows(
         while r1 < L and low[r1]:
             r1 += 1
         # block [r, r1)
-        if 0 < r and r1 < L and r1 - r <= max_rows:
-            above = act[max(0, r - side) : r]
-            below = act[r1 : min(L, r1 + side)]
+        if 0 < r and r1 < L and r1 - r <= widest:
+            sd = side if r1 - r <= max_rows else 2 * (r1 - r)
+            above = act[max(0, r - sd) : r]
+            below = act[r1 : min(L, r1 + sd)]
             a, b = float(np.median(above)), float(np.median(below))
             blk = float(np.median(act[r:r1]))
-            if min(a, b) >= min_activity and blk <= ratio * min(a, b):
+            ok = min(a, b) >= min_activity and blk <= ratio * min(a, b)
+            if ok and r1 - r > max_rows:
+                ok = nch > 0 and _still_while_around_moves(
+                    moved[:, : nch * chunk], r, r1, sd, chunk, ratio, min_activity
+                )
+            if ok:
                 # the occluder's blurred border rows are half hidden too
                 out[max(1, r - 2) : min(L - 1, r1 + 2)] = True
         r = r1
     return out
+
+
+def _still_while_around_moves(
+    moved: B, r: int, r1: int, side: int, chunk: int, ratio: float, min_activity: float
+) -> bool:
+    """The rows ``[r, r1)`` stay still in every stretch but one where both sides move."""
+    L, n = moved.shape
+    per = moved.reshape(L, n // chunk, chunk).mean(axis=2)  # (rows, stretches)
+    a = np.median(per[max(0, r - side) : r], axis=0)
+    b = np.median(per[r1 : min(L, r1 + side)], axis=0)
+    k = np.median(per[r:r1], axis=0)
+    around = np.minimum(a, b)
+    active = around >= max(min_activity, 0.5 * float(np.median(around)))
+    return bool(active.any()) and int(np.count_nonzero(active & (k > ratio * around))) <= 1
 
 
 def fill_rows(g: U8, rows: B) -> U8:

@@ -26,7 +26,7 @@ from __future__ import annotations
 import math
 from collections import deque
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -40,6 +40,11 @@ I64 = npt.NDArray[np.int64]
 STOP_V = 0.15  # px/frame below which a track counts as halted
 ENTRY_START_ROWS = 2  # a run starting this close to the first row comes in through it
 MIN_BIRTH_PROGRESS = 3.0  # px a new track must advance before it is confirmed
+# a late track that came out from behind something standing over the entry is kept when it
+# drives this share of the scanline, for this long, measured in this share of its frames
+COVERED_MIN_PROGRESS_FRAC = 0.2
+COVERED_MIN_S = 0.5
+COVERED_MIN_DET = 0.9
 
 
 @dataclass
@@ -68,6 +73,7 @@ class _Track:
     reason: str = ""
     late: bool = False
     inner: bool = False
+    covered: bool = False
 
 
 @dataclass
@@ -105,6 +111,7 @@ class RawTrack:
     moving_own_frac: float = 1.0
     late: bool = False
     inner: bool = False
+    covered: bool = False
 
 
 class Tracker:
@@ -128,6 +135,7 @@ class Tracker:
         self.max_unseen_stop = max(1, round(p.max_unseen_stop_s * fps))
         self.birth_zone = max(p.min_vehicle_px + 2, p.birth_zone_frac * self.L)
         self.start_frames = round(p.start_birth_s * fps)
+        self.cover_frames = max(0, round(p.covered_entry_s * fps))
         self.confirm_limit = max(p.confirm_frames + 2, round(fps))
         self.exit_row = self.L - 1 - p.exit_margin_px
         self.active: list[_Track] = []
@@ -387,7 +395,7 @@ class Tracker:
                 a, e = st[j], en[j]
                 if e - a + 1 < p.min_vehicle_px or e >= self.exit_row:
                     continue
-                late = False
+                late = covered = False
                 if not start_phase and e > zone:
                     # a clean strand nobody claims, downstream of the birth zone: a vehicle
                     # whose front was lost in the clutter near the entry (a discharging queue)
@@ -403,6 +411,12 @@ class Tracker:
                     if any(a - 2 * p.min_vehicle_px <= tr.s < a for tr in self.active):
                         continue
                     late = True
+                    covered = self.cover_frames > 0 and any(
+                        tr.s <= min(zone, e - p.min_vehicle_px)
+                        and len(tr.fronts) > self.cover_frames
+                        and tr.s - tr.fronts[-self.cover_frames] <= 2.0
+                        for tr in self.active
+                    )
                 if rear_most == math.inf:
                     rear_most = min((tr.s for tr in self.active if not stuck(tr)), default=math.inf)
                 if any(a - 2 <= tr.s <= e + 2 for tr in self.active):
@@ -418,6 +432,7 @@ class Tracker:
                 for tr in [tr for tr in self.active if tr.s < a and stuck(tr)]:
                     self.active.remove(tr)
                 tr = self._spawn(t, float(e), float(a), start_born=start_phase, late=late)
+                tr.covered = covered
                 tr.strength = e - a + 1
                 if self.entry_trace and not start_phase and not late and a <= ENTRY_START_ROWS:
                     self._trace_entry(tr)
@@ -543,6 +558,7 @@ class Tracker:
                 reason=tr.reason or ("end-of-video" if open_end else ""),
                 late=tr.late,
                 inner=tr.inner,
+                covered=tr.covered,
             )
         )
 
@@ -555,11 +571,24 @@ class Tracker:
         for tr in self.active:
             self._finish(tr, open_end=True)
         self.active = []
-        self.finished = join_fragments(self.finished, self.p.vmax_px_per_frame, self.max_stop)
+        self.finished = join_fragments(
+            self.finished,
+            self.p.vmax_px_per_frame,
+            self.max_stop,
+            min_cover_progress=COVERED_MIN_PROGRESS_FRAC * self.L,
+            min_cover_frames=round(COVERED_MIN_S * self.fps),
+        )
         return self.finished
 
 
-def join_fragments(raws: list[RawTrack], vmax: float, max_gap: int) -> list[RawTrack]:
+def join_fragments(
+    raws: list[RawTrack],
+    vmax: float,
+    max_gap: int,
+    min_cover_progress: float = math.inf,
+    min_cover_frames: int = 0,
+    min_cover_det: float = COVERED_MIN_DET,
+) -> list[RawTrack]:
     """Join each late-born track to the lost track its vehicle had upstream, or drop it.
 
     A vehicle lost in clutter near the entry (a discharging queue, a merged platoon) comes
@@ -613,6 +642,17 @@ def join_fragments(raws: list[RawTrack], vmax: float, max_gap: int) -> list[RawT
             if sa > best_s:
                 best, best_i, best_s = a, i, sa
         if best is None:
+            if (
+                b.covered
+                and b.exited
+                and float(b.fronts[-1] - b.fronts[0]) >= min_cover_progress
+                and int(b.frames[-1] - b.frames[0]) >= min_cover_frames
+                and float(np.mean(b.det)) >= min_cover_det
+            ):
+                # it came out from behind something standing over the entry (a tall vehicle
+                # of the next lane, a bus at its stop) and drove out: a vehicle of its own
+                out_ids[b.tid] = replace(b, late=False)
+                continue
             # no lost vehicle to continue: a blob crossing the scanline or a part of a body
             out_ids.pop(b.tid)
             continue

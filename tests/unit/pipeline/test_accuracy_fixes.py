@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 
 from pipeline.engine import EngineTrack, deduplicate, merge_inner_edges, runs_reaching
@@ -288,3 +290,93 @@ def test_head_is_extrapolated_at_a_constant_ground_speed() -> None:
     # the head in rows is the straight line at the nearer rows' pace: it arrives too late
     assert int(in_rows.frames[0]) >= 13
     assert not on_ground.det[: 60 - 10].any() and on_ground.det[60 - 10 :].all()
+
+
+def _covered_entry_runs(L: int, T: int, starts: list[int]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A tall vehicle of the next lane drives in over the first rows and stands over rows
+    0-60 from frame 50 on; vehicles of the lane come out from behind it, first seen whole
+    (rows 70-100) and driving at 3 rows/frame."""
+    m = np.zeros((L, T), np.uint8)
+    for t in range(T):
+        m[0 : min(61, 12 + t), t] = 255
+    for f0 in starts:
+        for t in range(f0, T):
+            front = 100 + 3 * (t - f0)
+            if front - 30 >= L:
+                break
+            m[max(0, front - 30) : min(L, front + 1), t] = 255
+    return column_runs(m, min_len=2), m
+
+
+def test_vehicles_coming_out_from_behind_a_standing_cover_are_kept() -> None:
+    """Their strands join the cover's (a blob reaching the entry) and start late tracks with
+    no lost track upstream to continue; they drive out, so they are vehicles, not fragments."""
+    from pipeline.config import EngineParams
+    from pipeline.trajectory import Tracker, keep_track
+
+    L, T = 300, 900
+    starts = [200, 350, 500, 650]
+    (col, st, en), m = _covered_entry_runs(L, T, starts)
+
+    def exits(cover_s: float) -> list[RawTrack]:
+        p = EngineParams(covered_entry_s=cover_s)
+        tr = Tracker(L, FPS, p)
+        up = runs_reaching(m, col, st, tr.birth_zone)
+        tr.step_block(0, T, col, st, en, None, up)
+        return [r for r in tr.finish() if r.exited and keep_track(r, L, FPS, p)]
+
+    def out_frames(tracks: list[RawTrack]) -> list[int]:
+        return sorted(int(r.frames[-1]) for r in tracks)
+
+    # each vehicle's front reaches the last rows (exit_margin_px) about 66 frames after it
+    # is first seen; one track per vehicle, none late any more
+    kept = exits(5.0)
+    assert not any(r.late for r in kept)
+    expected = [f0 + (L - 1 - 100) // 3 for f0 in starts]
+    got = out_frames(kept)
+    assert len(got) == len(starts)
+    assert all(abs(a - b) <= 3 for a, b in zip(got, expected, strict=True))
+    # the rule off: all of them dropped as fragments (no lost track upstream to continue)
+    assert exits(0.0) == []
+
+
+def test_only_a_covered_late_track_that_drives_out_in_view_is_kept() -> None:
+    def late(**kw: object) -> RawTrack:
+        r = _raw(2, 100, np.linspace(150, 399, 60), late=True, exited=True)
+        return replace(r, **{"covered": True, **kw})  # type: ignore[arg-type]
+
+    args = {"vmax": 20.0, "max_gap": 300, "min_cover_progress": 80.0, "min_cover_frames": 15}
+    out = join_fragments([late()], **args)  # type: ignore[arg-type]
+    assert [r.tid for r in out] == [2] and not out[0].late
+    assert join_fragments([late(covered=False)], **args) == []  # type: ignore[arg-type]
+    assert join_fragments([late(exited=False)], **args) == []  # type: ignore[arg-type]
+    short = _raw(2, 100, np.linspace(340, 399, 60), late=True, exited=True)
+    assert join_fragments([replace(short, covered=True)], **args) == []  # type: ignore[arg-type]
+    blind = late()
+    blind.det[::2] = False  # coasted half the time: not seen driving out
+    assert join_fragments([blind], **args) == []  # type: ignore[arg-type]
+
+
+def test_a_wide_pole_is_a_blind_spot_and_a_waiting_car_is_not() -> None:
+    """40 motionless rows of 400: filled when they stay still while the traffic around them
+    moves (a pole near the camera), not when they move with it (a car of a waiting queue)."""
+    rng = np.random.default_rng(3)
+    L, T = 400, 900
+    g = np.clip(110 + rng.normal(0, 2, (L, T)), 0, 255).astype(np.uint8)
+    for k in range(11):
+        t0 = 20 + 80 * k
+        for t in range(t0, min(T, t0 + 90)):
+            front = int(5 * (t - t0))
+            g[max(0, front - 30) : min(L, front + 1), t] = 45
+    pole = g.copy()
+    pole[170:210] = 55
+    kw = {"wide_rows": 40, "chunk_cols": 60}
+    occ = occluded_rows(pole, slice(0, T), 2, 10, 24, **kw)  # type: ignore[arg-type]
+    assert occ[170:210].all() and not occ[:160].any() and not occ[220:].any()
+    assert not occluded_rows(pole, slice(0, T), 2, 10, 24)[170:210].any()  # not without it
+    queue = g.copy()
+    queue[170:210] = 55  # a waiting car ...
+    for t0 in (300, 700):  # ... whose rows move each time the queue leaves and refills
+        for t in range(t0, t0 + 60):
+            queue[170:210, t] = 55 if (t // 4) % 2 else 140
+    assert not occluded_rows(queue, slice(0, T), 2, 10, 24, **kw)[170:210].any()  # type: ignore[arg-type]
