@@ -109,7 +109,7 @@ class EngineParams:
         description="... or this fraction of the scanline, when wider (a pole near the camera)",
     )
     occluder_wide_frac: float = _f(
-        0.1,
+        0.2,
         ge=0.0,
         le=0.5,
         description="a wider blind spot, up to this fraction of the scanline, is filled when it "
