@@ -12,7 +12,7 @@ import logging
 import os
 import time
 import uuid
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -224,7 +224,8 @@ def process_video(
     etracks = engine.finish()
     direction = engine.direction_scores()
     resolution = engine.ground_resolution()
-    warnings = scanline_warnings(direction, resolution)
+    lengths = {s.id: s.length for s in scanlines}
+    warnings = scanline_warnings(direction, resolution, engine.hidden_ends(), lengths)
     for w in warnings:
         log.warning("scanline %s: %s", w["scanline_id"], w["message"])
     tracks = [_to_result(t, fps) for t in etracks]
@@ -269,17 +270,26 @@ def process_video(
 
 
 def scanline_warnings(
-    direction: dict[str, float | None], resolution: dict[str, tuple[float, float] | None]
+    direction: dict[str, float | None],
+    resolution: dict[str, tuple[float, float] | None],
+    hidden: dict[str, tuple[int, int]] | None = None,
+    lengths: Mapping[str, float] | None = None,
 ) -> list[dict[str, str]]:
     """Warnings about the scanlines from what the engine measured, in scanline order.
 
     ``against_traffic``: most strand motion goes from the last point towards the first
     (score at most :data:`AGAINST_TRAFFIC_SCORE`; the first point must be where traffic
     enters). ``coarse_entry``: one pixel covers at least :data:`COARSE_ENTRY_M_PER_PX` metres
-    of road at the first point (calibrated runs only).
+    of road at the first point (calibrated runs only). ``hidden_entry`` / ``hidden_exit``:
+    the pixels next to the first / last point stayed still whenever the traffic on the rest
+    of the scanline moved (``hidden``: pixels per end, from
+    :meth:`pipeline.engine.ScanlineEngine.hidden_ends`): something static hides them, and the
+    vehicles' entry / exit there cannot be seen.
     """
+    hidden = hidden or {}
+    lengths = lengths or {}
     out: list[dict[str, str]] = []
-    for sid in dict.fromkeys([*direction, *resolution]):
+    for sid in dict.fromkeys([*direction, *resolution, *hidden]):
         score = direction.get(sid)
         if score is not None and score <= AGAINST_TRAFFIC_SCORE:
             out.append({
@@ -296,6 +306,22 @@ def scanline_warnings(
                 "message": f"one pixel covers {mpp[0]:.2f} m of road at its first point (a car "
                 f"is about {4.5 / mpp[0]:.0f} px long there): entry times will be imprecise; "
                 "start it nearer the camera or use a higher resolution",
+            })  # fmt: skip
+        n_in, n_out = hidden.get(sid, (0, 0))
+        total = lengths.get(sid) or 0.0
+        for code, n, where, fix in (
+            ("hidden_entry", n_in, "first", "start it after"),
+            ("hidden_exit", n_out, "last", "end it before"),
+        ):
+            if n <= 0:
+                continue
+            share = f" ({100 * n / total:.0f} % of it)" if total > 0 else ""
+            out.append({
+                "scanline_id": sid,
+                "code": code,
+                "message": f"its {n} px next to its {where} point{share} never show the traffic "
+                "that moves on the rest of it: something static (a pole, a sign, a parked "
+                f"vehicle) seems to hide them, so vehicles cannot be seen there; {fix} it",
             })  # fmt: skip
     return out
 

@@ -37,6 +37,7 @@ from pipeline.preprocess import (
     apply_offsets,
     canny_both,
     fill_rows,
+    hidden_ends,
     histogram_valleys,
     illumination_offsets,
     occluded_rows,
@@ -45,6 +46,7 @@ from pipeline.preprocess import (
     row_histograms,
     segment_weights,
     static_noise_rows,
+    still_rows,
 )
 from pipeline.scanline import Scanline
 from pipeline.stmap import PictureAccumulator, Window, WindowBuffer
@@ -123,6 +125,9 @@ class _Lane:
     crossings: int = 0
     motion_fwd: float = 0.0
     motion_abs: float = 0.0
+    #: per row, moving stretches (about 2 s) in which it stayed still, and moving stretches
+    still: I64 | None = None
+    moving: int = 0
     #: ground distance (metres) of each pixel from the first one, when calibrated
     ground_m: F64 | None = None
 
@@ -312,6 +317,9 @@ class ScanlineEngine:
         fps = self.fps
         g0 = win.stmap(ln.offset, ln.length)
         ln.picture.add(g0[:, core], win.core_start)
+        still, moving = still_rows(g0, core, p.diff_dt, p.diff_threshold, round(2.0 * fps))
+        ln.still = still if ln.still is None else ln.still + still
+        ln.moving += moving
         g = g0
         cstats = ln.cstats
         c = win.stmap(self._n_pix + ln.offset, ln.length) if cstats is not None else None
@@ -558,6 +566,28 @@ class ScanlineEngine:
             for ln in self._lanes
         }
 
+
+    def hidden_ends(self) -> dict[str, tuple[int, int]]:
+        """Pixels at the first and at the last point that never show the traffic.
+
+        Returns
+        -------
+        dict
+            scanline id → (pixels hidden from the first point, pixels hidden before the last
+            one): consecutive rows still in (nearly) every stretch in which the rest of the
+            scanline moved, starting within 5 % of the scanline from its end
+            (:func:`pipeline.preprocess.hidden_ends`; at least 3 % of the scanline and 5 px).
+            A pole or a sign covers them: the vehicles' entry or exit cannot be seen.
+        """
+        out = {}
+        for ln in self._lanes:
+            if ln.still is None:
+                out[ln.sl.id] = (0, 0)
+                continue
+            out[ln.sl.id] = hidden_ends(
+                ln.still, ln.moving, max(5, round(0.03 * ln.length)), max(5, round(0.05 * ln.length))
+            )
+        return out
 
     def ground_resolution(self) -> dict[str, tuple[float, float] | None]:
         """Metres of road one scanline pixel covers at its first and at its last point.

@@ -493,6 +493,69 @@ def _still_while_around_moves(
     return bool(active.any()) and int(np.count_nonzero(active & (k > ratio * around))) <= 1
 
 
+def still_rows(
+    g: U8, cols: slice, dt: int, thrld: int, chunk_cols: int, ratio: float = 0.25,
+    min_activity: float = 0.004,
+) -> tuple[npt.NDArray[np.int64], int]:
+    """Per row: in how many stretches of moving traffic it stayed still.
+
+    The columns are cut into stretches of ``chunk_cols`` (about 2 s); a stretch is *moving*
+    when the scanline's median row moves (equation (2) with ``dt``/``thrld``) in at least
+    ``min_activity`` of its pixels, and a row is *still* in it when it moves less than
+    ``ratio`` times that median. Summed over a video, a row still in (nearly) every moving
+    stretch is hidden behind something static (a pole, a sign); a waiting car is not: its
+    rows move when its queue leaves.
+
+    Returns
+    -------
+    still : ndarray of int64, shape (L,)
+        Moving stretches in which each row was still.
+    moving : int
+        Moving stretches.
+    """
+    sub = g[:, cols]
+    L, n = sub.shape
+    sub2 = sub[:, ::2].astype(np.int16) if n > 400 else sub.astype(np.int16)
+    d = max(1, dt // 2) if n > 400 else dt
+    chunk = max(1, chunk_cols // 2 if n > 400 else chunk_cols)
+    moved = np.abs(sub2[:, d:] - sub2[:, :-d]) >= thrld
+    nch = moved.shape[1] // chunk
+    if nch == 0 or L < 3:
+        return np.zeros(L, dtype=np.int64), 0
+    per = moved[:, : nch * chunk].reshape(L, nch, chunk).mean(axis=2)
+    level = np.median(per, axis=0)
+    active = level >= min_activity
+    still = (per <= ratio * level[None, :]) & active[None, :]
+    return still.sum(axis=1).astype(np.int64), int(active.sum())
+
+
+def hidden_ends(
+    still: npt.NDArray[np.int64], moving: int, min_rows: int, slack: int, min_moving: int = 5
+) -> tuple[int, int]:
+    """Rows hidden next to the first and to the last point of a scanline.
+
+    A row is hidden when it stayed still in all moving stretches but at most one in twenty
+    (:func:`still_rows`, summed over the video). Returns, for each end, the length of the
+    block of consecutive hidden rows that starts within ``slack`` rows of it (a few visible
+    rows beyond the occluder are too short to follow a vehicle out); blocks shorter than
+    ``min_rows``, or fewer than ``min_moving`` moving stretches in all, count as 0.
+    """
+    if moving < min_moving or still.size == 0:
+        return 0, 0
+    hid = still >= moving - max(1, moving // 20)
+
+    def run(h: npt.NDArray[np.bool_]) -> int:
+        first = np.flatnonzero(h[: slack + 1])
+        if first.size == 0:
+            return 0
+        k0 = int(first[0])
+        rest = h[k0:]
+        k = int(np.argmin(rest)) if not rest.all() else int(rest.size)
+        return k if k >= min_rows else 0
+
+    return run(hid), run(hid[::-1])
+
+
 def fill_rows(g: U8, rows: B) -> U8:
     """Fill blocks of ``rows`` by linear interpolation between the rows bounding each block.
 

@@ -380,3 +380,51 @@ def test_a_wide_pole_is_a_blind_spot_and_a_waiting_car_is_not() -> None:
         for t in range(t0, t0 + 60):
             queue[170:210, t] = 55 if (t // 4) % 2 else 140
     assert not occluded_rows(queue, slice(0, T), 2, 10, 24, **kw)[170:210].any()  # type: ignore[arg-type]
+
+
+def _traffic(L: int, T: int, seed: int) -> np.ndarray:
+    rng = np.random.default_rng(seed)
+    g = np.clip(110 + rng.normal(0, 2, (L, T)), 0, 255).astype(np.uint8)
+    for k in range(11):
+        t0 = 20 + 80 * k
+        for t in range(t0, min(T, t0 + 90)):
+            front = int(5 * (t - t0))
+            g[max(0, front - 30) : min(L, front + 1), t] = 45
+    return g
+
+
+def test_an_end_hidden_behind_a_pole_is_found_and_a_waiting_queue_is_not() -> None:
+    """The warning for a scanline whose last (or first) pixels never show the traffic."""
+    from pipeline.preprocess import hidden_ends, still_rows
+
+    L, T = 400, 900
+    kw = {"dt": 2, "thrld": 10, "chunk_cols": 60}
+    pole = _traffic(L, T, 4)
+    pole[350:395] = 70  # a pole along the last part; the last 5 rows show the road again
+    still, moving = still_rows(pole, slice(0, T), **kw)
+    assert moving >= 10
+    assert hidden_ends(still, moving, min_rows=12, slack=20) == (0, 45)
+    # a pole in the middle is a blind spot for the fill, not a hidden end
+    mid = _traffic(L, T, 5)
+    mid[200:245] = 70
+    assert hidden_ends(*still_rows(mid, slice(0, T), **kw), min_rows=12, slack=20) == (0, 0)
+    # a queue waiting over the first 60 rows moves each time it leaves and refills
+    queue = _traffic(L, T, 6)
+    queue[0:60] = 50
+    for t0 in (300, 700):
+        for t in range(t0, t0 + 60):
+            queue[0:60, t] = 50 if (t // 4) % 2 else 140
+    assert hidden_ends(*still_rows(queue, slice(0, T), **kw), min_rows=12, slack=20) == (0, 0)
+    # no traffic at all: nothing to compare with
+    quiet = np.full((L, T), 110, np.uint8)
+    assert hidden_ends(*still_rows(quiet, slice(0, T), **kw), min_rows=12, slack=20) == (0, 0)
+
+
+def test_hidden_end_warnings_say_which_end_and_how_much() -> None:
+    from jobs.process import scanline_warnings
+
+    w = scanline_warnings({"a": 0.9, "b": 0.8}, {}, {"a": (0, 42), "b": (12, 0)}, {"a": 195, "b": 130})
+    assert [(x["scanline_id"], x["code"]) for x in w] == [("a", "hidden_exit"), ("b", "hidden_entry")]
+    assert "42 px next to its last point (22 % of it)" in w[0]["message"]
+    assert "end it before it" in w[0]["message"] and "start it after it" in w[1]["message"]
+    assert scanline_warnings({"a": 0.9}, {}, {"a": (0, 0)}, {"a": 100}) == []
