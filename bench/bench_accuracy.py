@@ -130,6 +130,31 @@ def event_resolutions(scene: Path, events_csv: Path) -> list[tuple[str, str, str
     return out
 
 
+def hidden_end_events(summary_json: Path, events_csv: Path) -> Counter[str]:
+    """Truth events at the scanline ends ``simt process`` warns are hidden, and matched.
+
+    A ``hidden_entry`` (``hidden_exit``) warning says the pixels next to the first (last)
+    point never show the traffic: the entries (exits) of that scanline cannot be seen there,
+    not even by a person counting from the video, as the seed report's validation did.
+    """
+    warnings = json.loads(summary_json.read_text()).get("warnings", [])
+    hidden = {
+        (w["scanline_id"], "entry" if w["code"] == "hidden_entry" else "exit")
+        for w in warnings
+        if w["code"] in ("hidden_entry", "hidden_exit")
+    }
+    out: Counter[str] = Counter()
+    with events_csv.open(newline="") as fh:
+        for r in csv.DictReader(fh):
+            hit = (r["scanline_id"], r["kind"]) in hidden
+            ok = r["outcome"] == "matched"
+            out["events"] += 1
+            out["matched"] += ok
+            out["hidden"] += hit
+            out["hidden matched"] += hit and ok
+    return out
+
+
 def loss_budget(
     scene: Path, trajectories: Path, events_csv: Path, total: dict[str, Any]
 ) -> Counter[str]:
@@ -232,6 +257,7 @@ def main() -> int:
     by_passage: Counter[tuple[str, str, str]] = Counter()
     by_res: Counter[tuple[str, str, str]] = Counter()
     budget: Counter[str] = Counter()
+    visible: Counter[str] = Counter()
     chain: list[float] = []
     chain_measured: list[float] = []
     for seed in args.seeds:
@@ -250,6 +276,7 @@ def main() -> int:
         by_speed.update(event_speeds(scene, scene / "events.csv"))
         by_passage.update(event_passages(scene, scene / "events.csv"))
         by_res.update(event_resolutions(scene, scene / "events.csv"))
+        visible.update(hidden_end_events(scene / "run" / "summary.json", scene / "events.csv"))
         budget.update(
             loss_budget(scene, scene / "run" / "trajectories.csv", scene / "events.csv", total)
         )
@@ -304,6 +331,7 @@ def main() -> int:
             {"kind": k, "resolution": c, "outcome": o, "n": n} for (k, c, o), n in sorted(by_res.items())
         ],
         "loss_budget": dict(budget),
+        "events_at_hidden_ends": dict(visible),
         "whole_chain_speed_error_pct": {
             "tracks": len(chain),
             "median": float(np.median(chain)) if chain else None,
@@ -349,6 +377,13 @@ def main() -> int:
         f"{budget['detected events unmatched']} detected events match no truth event "
         f"({budget['detected events with no truth within 2 s']} none within 2 s); "
         f"{budget['tracks following no vehicle']} of {budget['tracks']} tracks follow no vehicle"
+    )
+    n_vis = visible["events"] - visible["hidden"]
+    print(
+        f"{visible['hidden']} truth events lie at scanline ends that simt process warns are "
+        f"hidden (hidden_entry / hidden_exit: a pole or a sign covers them; {visible['hidden matched']}"
+        f" of them matched); the time accuracy over the other {n_vis} is "
+        f"{100 * (visible['matched'] - visible['hidden matched']) / max(1, n_vis):.2f} %"
     )
     wc = summary["whole_chain_speed_error_pct"]
     if wc["tracks"]:
