@@ -116,6 +116,13 @@ class EngineParams:
         "stays motionless whenever the traffic around it moves (a pole close to the camera; a "
         "waiting car moves when its queue leaves)",
     )
+    occluder_wide_max_rows: int = _f(
+        100,
+        ge=1,
+        le=1000,
+        description="... and at most this many rows: across a longer blind spot the filled "
+        "rows invent the road (a queue waiting inside it smears into slow ghost strands)",
+    )
 
     # --- Algorithm 2: shadows -----------------------------------------------------------
     shadow_enabled: bool = True

@@ -337,7 +337,7 @@ class ScanlineEngine:
                 p.diff_dt,
                 p.diff_threshold,
                 widest,
-                wide_rows=round(p.occluder_wide_frac * ln.length),
+                wide_rows=min(p.occluder_wide_max_rows, round(p.occluder_wide_frac * ln.length)),
                 chunk_cols=max(1, round(2.0 * fps)),
             )
             if occ.any():
