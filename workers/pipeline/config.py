@@ -302,7 +302,8 @@ class EngineParams:
         ge=0.0,
         le=600.0,
         description="a late track nobody lost upstream is kept when it drives out and, at its "
-        "birth, a front that had not moved for this long stood inside its run (0: off)",
+        "birth, a front that had not moved for this long stood in the birth zone behind it "
+        "(it came out from behind a vehicle standing over the entry; 0: off)",
     )
     late_births: bool = _f(
         True,

@@ -566,7 +566,6 @@ class ScanlineEngine:
             for ln in self._lanes
         }
 
-
     def hidden_ends(self) -> dict[str, tuple[int, int]]:
         """Pixels at the first and at the last point that never show the traffic.
 

@@ -442,15 +442,12 @@ def occluded_rows(
     out = np.zeros(g.shape[0], dtype=bool)
     if n <= 2 * dt + 10 or g.shape[0] < 3:
         return out
-    si = sub[:, ::2].astype(np.int16) if n > 400 else sub.astype(np.int16)
-    d = max(1, dt // 2) if n > 400 else dt
-    moved = np.abs(si[:, d:] - si[:, :-d]) >= thrld
+    moved, chunk = _moved(sub, dt, thrld, chunk_cols)
     act = moved.mean(axis=1)
     L = act.shape[0]
     widest = max(max_rows, wide_rows)
     side = 2 * max_rows
     low = act < max(min_activity, ratio * float(np.median(act)))
-    chunk = max(1, chunk_cols // 2 if n > 400 else chunk_cols)
     nch = moved.shape[1] // chunk
     r = 0
     while r < L:
@@ -477,6 +474,18 @@ def occluded_rows(
                 out[max(1, r - 2) : min(L - 1, r1 + 2)] = True
         r = r1
     return out
+
+
+def _moved(sub: U8, dt: int, thrld: int, chunk_cols: int) -> tuple[B, int]:
+    """Equation (2) on the columns ``sub``, every other column of a long window.
+
+    Returns the motion mask and the stretch of ``chunk_cols`` columns in its own columns.
+    """
+    n = sub.shape[1]
+    half = n > 400
+    si = sub[:, ::2].astype(np.int16) if half else sub.astype(np.int16)
+    d = max(1, dt // 2) if half else dt
+    return np.abs(si[:, d:] - si[:, :-d]) >= thrld, max(1, chunk_cols // 2 if half else chunk_cols)
 
 
 def _still_while_around_moves(
@@ -513,12 +522,8 @@ def still_rows(
     moving : int
         Moving stretches.
     """
-    sub = g[:, cols]
-    L, n = sub.shape
-    sub2 = sub[:, ::2].astype(np.int16) if n > 400 else sub.astype(np.int16)
-    d = max(1, dt // 2) if n > 400 else dt
-    chunk = max(1, chunk_cols // 2 if n > 400 else chunk_cols)
-    moved = np.abs(sub2[:, d:] - sub2[:, :-d]) >= thrld
+    moved, chunk = _moved(g[:, cols], dt, thrld, chunk_cols)
+    L = moved.shape[0]
     nch = moved.shape[1] // chunk
     if nch == 0 or L < 3:
         return np.zeros(L, dtype=np.int64), 0

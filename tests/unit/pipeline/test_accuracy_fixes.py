@@ -56,16 +56,23 @@ def test_occluder_rows_are_found_and_bridged() -> None:
     assert not occluded_rows(wide, slice(0, T), 2, 10, 16)[60:140].any()
 
 
-def test_a_wide_pole_with_people_passing_in_front_is_still_a_blind_spot() -> None:
-    """20 hidden rows that keep a little motion (its edges, pedestrians) are filled too."""
-    rng = np.random.default_rng(2)
-    L, T = 400, 900
+def _traffic(L: int, T: int, seed: int) -> np.ndarray:
+    """Eleven vehicles driving through a scanline of ``L`` rows at 5 rows/frame, 30 rows long."""
+    rng = np.random.default_rng(seed)
     g = np.clip(110 + rng.normal(0, 2, (L, T)), 0, 255).astype(np.uint8)
     for k in range(11):
         t0 = 20 + 80 * k
         for t in range(t0, min(T, t0 + 90)):
             front = int(5 * (t - t0))
             g[max(0, front - 30) : min(L, front + 1), t] = 45
+    return g
+
+
+def test_a_wide_pole_with_people_passing_in_front_is_still_a_blind_spot() -> None:
+    """20 hidden rows that keep a little motion (its edges, pedestrians) are filled too."""
+    rng = np.random.default_rng(2)
+    L, T = 400, 900
+    g = _traffic(L, T, 2)
     g[170:190] = 55
     flick = rng.random((20, T)) < 0.006  # a pedestrian now and then
     g[170:190][flick] = 200
@@ -360,14 +367,8 @@ def test_only_a_covered_late_track_that_drives_out_in_view_is_kept() -> None:
 def test_a_wide_pole_is_a_blind_spot_and_a_waiting_car_is_not() -> None:
     """40 motionless rows of 400: filled when they stay still while the traffic around them
     moves (a pole near the camera), not when they move with it (a car of a waiting queue)."""
-    rng = np.random.default_rng(3)
     L, T = 400, 900
-    g = np.clip(110 + rng.normal(0, 2, (L, T)), 0, 255).astype(np.uint8)
-    for k in range(11):
-        t0 = 20 + 80 * k
-        for t in range(t0, min(T, t0 + 90)):
-            front = int(5 * (t - t0))
-            g[max(0, front - 30) : min(L, front + 1), t] = 45
+    g = _traffic(L, T, 3)
     pole = g.copy()
     pole[170:210] = 55
     kw = {"wide_rows": 40, "chunk_cols": 60}
@@ -380,17 +381,6 @@ def test_a_wide_pole_is_a_blind_spot_and_a_waiting_car_is_not() -> None:
         for t in range(t0, t0 + 60):
             queue[170:210, t] = 55 if (t // 4) % 2 else 140
     assert not occluded_rows(queue, slice(0, T), 2, 10, 24, **kw)[170:210].any()  # type: ignore[arg-type]
-
-
-def _traffic(L: int, T: int, seed: int) -> np.ndarray:
-    rng = np.random.default_rng(seed)
-    g = np.clip(110 + rng.normal(0, 2, (L, T)), 0, 255).astype(np.uint8)
-    for k in range(11):
-        t0 = 20 + 80 * k
-        for t in range(t0, min(T, t0 + 90)):
-            front = int(5 * (t - t0))
-            g[max(0, front - 30) : min(L, front + 1), t] = 45
-    return g
 
 
 def test_an_end_hidden_behind_a_pole_is_found_and_a_waiting_queue_is_not() -> None:
