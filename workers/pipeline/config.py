@@ -266,6 +266,12 @@ class EngineParams:
         "this often (else it is an inner edge of the leader)",
     )
     exit_margin_px: float = _f(3.0, ge=0.0, le=100.0)
+    hidden_exit: bool = _f(
+        True,
+        description="a track that reaches the hidden last stretch of its scanline (a pole over "
+        "the exit, as the hidden_exit warning says) has left; its tail is extrapolated to the "
+        "last point",
+    )
     inner_births: bool = _f(
         True,
         description="with a calibrated camera: a front hidden in the moving strand of the "

@@ -434,6 +434,10 @@ class ScanlineEngine:
             if p.late_births
             else None
         )
+        if p.hidden_exit:
+            # a vehicle that reaches a hidden last stretch (a pole over the exit) has left
+            _, hid = self._hidden(ln)
+            ln.tracker.exit_row = ln.tracker.L - 1 - p.exit_margin_px - hid
         ln.tracker.step_block(win.core_start, n_core, col, st, en, fine, up, edge_runs)
 
     # ------------------------------------------------------------------------------------
@@ -458,7 +462,11 @@ class ScanlineEngine:
                 if not keep_track(raw, ln.length, self.fps, p):
                     continue
                 tj = smooth_track(
-                    raw, ln.length, self.fps, ln.ground_m if p.ground_extrapolation else None
+                    raw,
+                    ln.length,
+                    self.fps,
+                    ln.ground_m if p.ground_extrapolation else None,
+                    last_frame=self.frames - 1,
                 )
                 s, u, v = _on_lane(tj.rows, ln)
                 rear = np.full(tj.rows.shape, np.nan)
@@ -578,15 +586,15 @@ class ScanlineEngine:
             (:func:`pipeline.preprocess.hidden_ends`; at least 3 % of the scanline and 5 px).
             A pole or a sign covers them: the vehicles' entry or exit cannot be seen.
         """
-        out = {}
-        for ln in self._lanes:
-            if ln.still is None:
-                out[ln.sl.id] = (0, 0)
-                continue
-            out[ln.sl.id] = hidden_ends(
-                ln.still, ln.moving, max(5, round(0.03 * ln.length)), max(5, round(0.05 * ln.length))
-            )
-        return out
+        return {ln.sl.id: self._hidden(ln) for ln in self._lanes}
+
+    @staticmethod
+    def _hidden(ln: _Lane) -> tuple[int, int]:
+        if ln.still is None:
+            return 0, 0
+        return hidden_ends(
+            ln.still, ln.moving, max(5, round(0.03 * ln.length)), max(5, round(0.05 * ln.length))
+        )
 
     def ground_resolution(self) -> dict[str, tuple[float, float] | None]:
         """Metres of road one scanline pixel covers at its first and at its last point.

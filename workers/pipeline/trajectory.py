@@ -40,6 +40,7 @@ I64 = npt.NDArray[np.int64]
 STOP_V = 0.15  # px/frame below which a track counts as halted
 ENTRY_START_ROWS = 2  # a run starting this close to the first row comes in through it
 MIN_BIRTH_PROGRESS = 3.0  # px a new track must advance before it is confirmed
+EXIT_TAIL_ROWS = 8.0  # an exit this far before the last row was through a hidden stretch
 # a late track that came out from behind something standing over the entry is kept when it
 # drives this share of the scanline, for this long, measured in this share of its frames
 COVERED_MIN_PROGRESS_FRAC = 0.2
@@ -772,7 +773,11 @@ def isotonic_increasing(y: F64, w: F64) -> F64:
 
 
 def smooth_track(
-    raw: RawTrack, length: int, fps: float, ground_m: F64 | None = None
+    raw: RawTrack,
+    length: int,
+    fps: float,
+    ground_m: F64 | None = None,
+    last_frame: int | None = None,
 ) -> Trajectory:
     """Monotone smoothing and entry extrapolation of one track.
 
@@ -786,6 +791,8 @@ def smooth_track(
         Ground distance (metres) of each row from the first one, when calibrated: the head
         is then extrapolated at a constant speed on the ground, not in rows (a row covers
         more road the farther it is from the camera).
+    last_frame : int, optional
+        Last frame of the video: a tail extrapolated through a hidden last stretch stops there.
 
     Returns
     -------
@@ -798,7 +805,24 @@ def smooth_track(
     det = raw.det.copy()
     rear = np.where(raw.det, np.minimum(raw.rears, y), np.nan)
     if raw.exited:
-        y[-1] = length - 1.0
+        gap = length - 1.0 - float(y[-1])
+        k = min(len(y) - 1, max(3, round(0.3 * fps)))
+        v1 = (y[-1] - y[-1 - k]) / max(1, frames[-1] - frames[-1 - k]) if k > 0 else 0.0
+        if gap > EXIT_TAIL_ROWS and v1 > 0.2:
+            # it left through a hidden last stretch: on at its last speed to the last point
+            n_fwd = min(math.ceil(gap / v1), round(2 * fps))
+            if last_frame is not None:
+                n_fwd = max(0, min(n_fwd, last_frame - int(frames[-1])))
+            ff = np.arange(frames[-1] + 1, frames[-1] + 1 + n_fwd, dtype=np.int64)
+            yf = np.minimum(y[-1] + v1 * (ff - frames[-1]), length - 1.0)
+            if n_fwd and math.ceil(gap / v1) <= n_fwd:
+                yf[-1] = length - 1.0
+            frames = np.concatenate([frames, ff])
+            y = np.concatenate([y, yf])
+            rear = np.concatenate([rear, np.full(n_fwd, np.nan)])
+            det = np.concatenate([det, np.zeros(n_fwd, dtype=bool)])
+        else:
+            y[-1] = length - 1.0
     # a head that waits near the entry and then leaves at speed was not this vehicle (no car
     # goes from standing to that speed at once): its shadow or body ahead of its front
     if not raw.start_born and y.size > 2:

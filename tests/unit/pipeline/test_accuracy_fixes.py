@@ -418,3 +418,21 @@ def test_hidden_end_warnings_say_which_end_and_how_much() -> None:
     assert "42 px next to its last point (22 % of it)" in w[0]["message"]
     assert "end it before it" in w[0]["message"] and "start it after it" in w[1]["message"]
     assert scanline_warnings({"a": 0.9}, {}, {"a": (0, 0)}, {"a": 100}) == []
+
+
+def test_a_track_that_left_through_a_hidden_exit_gets_its_tail() -> None:
+    """Exited 40 rows before the last one (a pole over the exit): on at its last speed."""
+    from pipeline.trajectory import smooth_track
+
+    L = 200
+    raw = _raw(1, 100, np.linspace(0, 159, 54), exited=True)  # 3 rows/frame
+    tj = smooth_track(raw, L, FPS)
+    assert tj.rows[-1] == L - 1 and tj.frames[-1] == 153 + 14  # 40 rows at 3 rows/frame
+    assert np.all(np.diff(tj.frames) == 1) and np.all(np.diff(tj.rows) >= 0)
+    assert not tj.det[54:].any() and tj.det[:54].all()
+    # the video ends 5 frames after: the tail stops there, short of the last point
+    cut = smooth_track(raw, L, FPS, last_frame=158)
+    assert cut.frames[-1] == 158 and cut.rows[-1] < L - 1
+    # an ordinary exit, a few rows before the end, still just closes at the last row
+    near = smooth_track(_raw(2, 0, np.linspace(0, 196, 50), exited=True), L, FPS)
+    assert near.frames[-1] == 49 and near.rows[-1] == L - 1
