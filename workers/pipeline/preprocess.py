@@ -448,7 +448,7 @@ def occluded_rows(
     widest = max(max_rows, wide_rows)
     side = 2 * max_rows
     low = act < max(min_activity, ratio * float(np.median(act)))
-    nch = moved.shape[1] // chunk
+    per: F64 | None = None  # motion per row and stretch, for the wide blocks only
     r = 0
     while r < L:
         if not low[r]:
@@ -466,8 +466,9 @@ def occluded_rows(
             blk = float(np.median(act[r:r1]))
             ok = min(a, b) >= min_activity and blk <= ratio * min(a, b)
             if ok and r1 - r > max_rows:
-                ok = nch > 0 and _still_while_around_moves(
-                    moved[:, : nch * chunk], r, r1, sd, chunk, ratio, min_activity
+                per = _per_stretch(moved, chunk) if per is None else per
+                ok = per.shape[1] > 0 and _still_while_around_moves(
+                    per, r, r1, sd, ratio, min_activity
                 )
             if ok:
                 # the occluder's blurred border rows are half hidden too
@@ -488,12 +489,18 @@ def _moved(sub: U8, dt: int, thrld: int, chunk_cols: int) -> tuple[B, int]:
     return np.abs(si[:, d:] - si[:, :-d]) >= thrld, max(1, chunk_cols // 2 if half else chunk_cols)
 
 
+def _per_stretch(moved: B, chunk: int) -> F64:
+    """Share of moving pixels per row in each whole stretch of ``chunk`` columns."""
+    L, n = moved.shape
+    nch = n // chunk
+    return np.asarray(moved[:, : nch * chunk].reshape(L, nch, chunk).mean(axis=2), dtype=np.float64)
+
+
 def _still_while_around_moves(
-    moved: B, r: int, r1: int, side: int, chunk: int, ratio: float, min_activity: float
+    per: F64, r: int, r1: int, side: int, ratio: float, min_activity: float
 ) -> bool:
     """The rows ``[r, r1)`` stay still in every stretch but one where both sides move."""
-    L, n = moved.shape
-    per = moved.reshape(L, n // chunk, chunk).mean(axis=2)  # (rows, stretches)
+    L = per.shape[0]
     a = np.median(per[max(0, r - side) : r], axis=0)
     b = np.median(per[r1 : min(L, r1 + side)], axis=0)
     k = np.median(per[r:r1], axis=0)
@@ -524,10 +531,9 @@ def still_rows(
     """
     moved, chunk = _moved(g[:, cols], dt, thrld, chunk_cols)
     L = moved.shape[0]
-    nch = moved.shape[1] // chunk
-    if nch == 0 or L < 3:
+    per = _per_stretch(moved, chunk)
+    if per.shape[1] == 0 or L < 3:
         return np.zeros(L, dtype=np.int64), 0
-    per = moved[:, : nch * chunk].reshape(L, nch, chunk).mean(axis=2)
     level = np.median(per, axis=0)
     active = level >= min_activity
     still = (per <= ratio * level[None, :]) & active[None, :]
