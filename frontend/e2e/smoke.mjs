@@ -197,6 +197,8 @@ async function main() {
     const countsHref = await page.locator('[data-testid="download-counts"]').getAttribute('href');
     const countsRes = countsHref ? await page.request.get(new URL(countsHref, URL_).href) : null;
     const countsHeader = countsRes?.ok() ? (await countsRes.text()).split('\n')[0] : null;
+    // the legend explains the faded (inferred) stretches when the job has any
+    const inferredLegend = await page.locator('[data-testid="legend-inferred"]').count();
     const png = PNG.sync.read(buffer);
     const {count, area} = countRampPixels(png, box, exclude);
     const out = {
@@ -209,6 +211,7 @@ async function main() {
       warnings,
       scanlineWarnings,
       countsHeader,
+      inferredLegend,
       mapPixels: area,
       elapsedMs: Date.now() - started,
       ...(consoleErrors.length ? {consoleErrors} : {}),

@@ -58,6 +58,8 @@ def test_tracks_are_georeferenced_geojson_in_postgis(api_client, finished_job, d
     for f in feats:
         coords = f["geometry"]["coordinates"]
         assert len(coords) == len(f["properties"]["times"]) == len(f["properties"]["pixel_path"])
+        measured = f["properties"]["measured"]
+        assert len(measured) == len(coords) and all(isinstance(m, bool) for m in measured)
         # every vehicle is within a few hundred metres of the site origin
         for lon, lat in coords[:: max(1, len(coords) // 5)]:
             assert abs(lon - lon0) < 0.005 and abs(lat - lat0) < 0.005
@@ -76,6 +78,8 @@ def test_tracks_are_georeferenced_geojson_in_postgis(api_client, finished_job, d
     assert len(pts) == feats[0]["properties"]["n_points"]
     assert all(isinstance(p["measured"], bool) for p in pts)
     assert all(p["lon"] is not None and p["speed_mps"] is not None for p in pts)
+    # the map's per-vertex flags are the stored points' own
+    assert [p["measured"] for p in pts] == feats[0]["properties"]["measured"]
 
 
 def test_counts_per_scanline_and_interval(api_client, finished_job, demo_scene):

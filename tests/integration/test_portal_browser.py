@@ -79,6 +79,10 @@ def test_portal_draws_trajectories_in_chromium(portal, finished_job, tmp_path):
     named = {w["scanline_id"] for w in job["summary"]["warnings"]}
     assert named & listed, "the demo scene's far approaches are coarse and have tracks"
     assert result["scanlineWarnings"] == len(named & listed)
+    # stretches that were bridged or extrapolated are drawn faded, and the legend says so
+    inferred = any(m is False for f in fc["features"] for m in f["properties"]["measured"])
+    assert inferred, "the demo scene's tracks are extrapolated to their scanline ends"
+    assert result["inferredLegend"] == 1
     # the Counts link downloads the job's count table
     assert result["countsHeader"] == "scanline_id,movement,bin_start_s,bin_end_s,vehicles"
 

@@ -151,6 +151,7 @@ SELECT t.id, t.job_id, t.scanline_name, t.movement, t.t_start, t.t_end, t.n_poin
        t.mean_speed_mps, t.geom IS NOT NULL AS geo,
        array_agg(p.t ORDER BY p.frame) AS times,
        array_agg(p.speed_mps ORDER BY p.frame) AS speeds,
+       array_agg(p.measured ORDER BY p.frame) AS measured,
        array_agg(p.u ORDER BY p.frame) AS us,
        array_agg(p.v ORDER BY p.frame) AS vs,
        array_agg(ST_X(p.geom) ORDER BY p.frame) AS lons,
@@ -191,11 +192,13 @@ def tracks_geojson(
     features = []
     for r in db.execute(text(sql), params).mappings():
         times, speeds, us, vs = r["times"], r["speeds"], r["us"], r["vs"]
+        measured = r["measured"]
         geometry = None
         if r["geo"]:
             # keep every per-vertex array the same length as the coordinates (TripsLayer needs it)
             keep = [i for i, x in enumerate(r["lons"]) if x is not None]
             times, speeds = [times[i] for i in keep], [speeds[i] for i in keep]
+            measured = [measured[i] for i in keep]
             us, vs = [us[i] for i in keep], [vs[i] for i in keep]
             coords = [[r["lons"][i], r["lats"][i]] for i in keep]
             if len(coords) >= 2:
@@ -216,6 +219,9 @@ def tracks_geojson(
                     "mean_speed_mps": r["mean_speed_mps"],
                     "times": times,
                     "speeds": speeds,
+                    # per vertex: the front was measured on the STmap (False: bridged through
+                    # an occlusion or extrapolated to an end point; None: not recorded)
+                    "measured": measured,
                     "pixel_path": [[u, v] for u, v in zip(us, vs, strict=True)],
                 },
             }

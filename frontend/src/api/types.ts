@@ -57,6 +57,11 @@ export interface TrackProperties {
   times: number[];
   /** m/s, one per vertex (may be empty or contain nulls when not georeferenced) */
   speeds: (number | null)[] | null;
+  /**
+   * per vertex: the front was measured on the STmap (false: bridged through an occlusion or
+   * extrapolated to an end point; null or absent: not recorded, jobs stored before migration 0002)
+   */
+  measured?: (boolean | null)[] | null;
   /** image pixel coordinates [u, v], image y down */
   pixel_path: [number, number][] | null;
 }

@@ -4,10 +4,12 @@ export interface LegendProps {
   domain: Domain;
   unit: string;
   showUnknown: boolean;
+  /** some trajectories have stretches that were not measured (drawn faded) */
+  showInferred?: boolean;
 }
 
 /** Speed ramp with ticks; the last tick is "≥ max" because faster vertices are clamped. */
-export function Legend({domain, unit, showUnknown}: LegendProps) {
+export function Legend({domain, unit, showUnknown, showInferred = false}: LegendProps) {
   const ticks = legendTicks(domain);
   const [lo, hi] = domain;
   return (
@@ -31,6 +33,16 @@ export function Legend({domain, unit, showUnknown}: LegendProps) {
         <div className="legend__unknown">
           <span className="legend__swatch" style={{background: rgbCss(NO_SPEED_COLOR)}} />
           speed unknown
+        </div>
+      ) : null}
+      {showInferred ? (
+        <div
+          className="legend__unknown"
+          data-testid="legend-inferred"
+          title="stretches bridged through an occlusion or extrapolated to a scanline end"
+        >
+          <span className="legend__swatch legend__swatch--inferred" />
+          faded = inferred, not measured
         </div>
       ) : null}
     </div>

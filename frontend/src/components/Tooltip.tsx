@@ -10,10 +10,12 @@ export interface TooltipProps {
   unit: string;
   /** speed at the hovered head during replay */
   speedNow?: number | null;
+  /** whether the hovered head is measured (false: bridged or extrapolated) */
+  measuredNow?: boolean | null;
 }
 
 /** Hover card for a trajectory: id, scanline, mean speed, time span. */
-export function Tooltip({row, x, y, bounds, unit, speedNow}: TooltipProps) {
+export function Tooltip({row, x, y, bounds, unit, speedNow, measuredNow}: TooltipProps) {
   // Flip to the other side of the cursor near the right and bottom edges.
   const left = bounds && x + 250 > bounds.width ? x - 14 - 236 : x + 14;
   const top = bounds && y + 180 > bounds.height ? y - 14 - 160 : y + 14;
@@ -42,6 +44,25 @@ export function Tooltip({row, x, y, bounds, unit, speedNow}: TooltipProps) {
           <>
             <dt>Speed now</dt>
             <dd>{formatSpeed(speedNow, unit)}</dd>
+          </>
+        ) : null}
+        {measuredNow !== undefined && measuredNow !== null ? (
+          <>
+            <dt>Position now</dt>
+            <dd data-testid="tooltip-measured-now">
+              {measuredNow ? 'measured' : 'inferred (bridged or extrapolated)'}
+            </dd>
+          </>
+        ) : null}
+        {row.measuredFrac !== null ? (
+          <>
+            <dt>Measured</dt>
+            <dd
+              data-testid="tooltip-measured"
+              title="share of the track's points measured on the STmap; the rest were bridged through occlusions or extrapolated to the scanline's ends"
+            >
+              {Math.round(row.measuredFrac * 100)} % of points
+            </dd>
           </>
         ) : null}
         <dt>Time</dt>

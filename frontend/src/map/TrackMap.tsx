@@ -36,6 +36,7 @@ interface Hover {
   x: number;
   y: number;
   speedNow?: number | null;
+  measuredNow?: boolean | null;
 }
 
 const GEO_VIEW = new MapView({id: 'map', repeat: false});
@@ -96,6 +97,10 @@ export function TrackMap({set, job}: TrackMapProps) {
   // a few warnings are shown at once; a longer list waits behind its toggle
   const [showWarnings, setShowWarnings] = useState(() => warnings.length <= 2);
   const anyUnknown = useMemo(() => set.rows.some((r) => r.speeds.some((s) => s === null)), [set]);
+  const anyInferred = useMemo(
+    () => set.rows.some((r) => r.measured?.some((m) => !m) ?? false),
+    [set],
+  );
 
   const fitted = useMemo<ViewState | null>(() => {
     if (!bounds || width === 0 || height === 0) return null;
@@ -194,8 +199,15 @@ export function TrackMap({set, job}: TrackMapProps) {
       setHover(null);
       return;
     }
-    if ('row' in obj) setHover({row: obj.row, x: info.x, y: info.y, speedNow: obj.speed});
-    else setHover({row: obj, x: info.x, y: info.y});
+    if ('row' in obj) {
+      setHover({
+        row: obj.row,
+        x: info.x,
+        y: info.y,
+        speedNow: obj.speed,
+        measuredNow: obj.measured,
+      });
+    } else setHover({row: obj, x: info.x, y: info.y});
   }, []);
 
   const onAfterRender = useCallback(() => {
@@ -432,7 +444,12 @@ export function TrackMap({set, job}: TrackMapProps) {
             setReplay(false);
           }}
         />
-        <Legend domain={domain} unit={unit.label} showUnknown={anyUnknown} />
+        <Legend
+          domain={domain}
+          unit={unit.label}
+          showUnknown={anyUnknown}
+          showInferred={anyInferred}
+        />
       </div>
 
       {hover ? (
@@ -443,6 +460,7 @@ export function TrackMap({set, job}: TrackMapProps) {
           bounds={{width, height}}
           unit={unit.label}
           {...(hover.speedNow !== undefined ? {speedNow: hover.speedNow} : {})}
+          {...(hover.measuredNow !== undefined ? {measuredNow: hover.measuredNow} : {})}
         />
       ) : null}
     </div>

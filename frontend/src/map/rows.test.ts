@@ -154,6 +154,58 @@ describe('derived speed smoothing', () => {
   });
 });
 
+describe('measured and inferred vertices', () => {
+  it('reads the per-vertex flags, their share and the flag at a time', () => {
+    const fc: TrackCollection = structuredClone(GEO_TRACKS);
+    fc.features[0]!.properties.measured = [false, true, true, true, false];
+    const [a, b] = collectionToTrackSet(fc, {decimate: false}).rows;
+    expect(a?.measured).toEqual([false, true, true, true, false]);
+    expect(a?.measuredFrac).toBeCloseTo(0.6);
+    // a segment is inferred when either end is: 10-10.5 s bridges into the first measurement
+    expect(positionAt(a!, 10.25)?.measured).toBe(false);
+    expect(positionAt(a!, 11.25)?.measured).toBe(true);
+    expect(positionAt(a!, 11.75)?.measured).toBe(false);
+    // no flags from the API (older jobs): unknown, not "measured"
+    expect(b?.measured).toBeNull();
+    expect(b?.measuredFrac).toBeNull();
+    expect(positionAt(b!, 12.5)?.measured).toBeNull();
+  });
+
+  it('ignores flags that do not match the vertices', () => {
+    const fc: TrackCollection = structuredClone(GEO_TRACKS);
+    fc.features[0]!.properties.measured = [true, false];
+    fc.features[1]!.properties.measured = [true, null, true];
+    const [a, b] = collectionToTrackSet(fc).rows;
+    expect(a?.measured).toBeNull();
+    expect(b?.measured).toBeNull();
+  });
+
+  it('keeps both vertices around a change between measured and inferred when decimating', () => {
+    const fc: TrackCollection = structuredClone(PIXEL_TRACKS);
+    const p = fc.features[0]!.properties;
+    const n = 100;
+    p.pixel_path = Array.from({length: n}, (_, i) => [i * 0.5, 0] as [number, number]);
+    p.times = Array.from({length: n}, (_, i) => i / 30);
+    // measured except a bridge over samples 40-59
+    p.measured = Array.from({length: n}, (_, i) => i < 40 || i >= 60);
+    const row = collectionToTrackSet(fc).rows[0]!;
+    expect(row.path.length).toBeLessThan(60);
+    expect(row.measured).toHaveLength(row.path.length);
+    expect(row.measuredFrac).toBeCloseTo(0.8);
+    const at = (t: number) => row.times.indexOf(t);
+    for (const i of [39, 40, 59, 60]) expect(at(i / 30)).toBeGreaterThanOrEqual(0);
+    expect(row.measured![at(39 / 30)]).toBe(true);
+    expect(row.measured![at(40 / 30)]).toBe(false);
+    expect(row.measured![at(59 / 30)]).toBe(false);
+    expect(row.measured![at(60 / 30)]).toBe(true);
+    // every kept vertex carries its own flag
+    row.times.forEach((t, k) => {
+      const i = Math.round(t * 30);
+      expect(row.measured![k]).toBe(i < 40 || i >= 60);
+    });
+  });
+});
+
 describe('decimation', () => {
   const opts = {minDist: 1, maxGap: 1, maxDv: 3};
 

@@ -31,6 +31,13 @@ export interface TrackRow {
   times: number[];
   /** per vertex, in display units (km/h or px/s); null where unknown */
   speeds: (number | null)[];
+  /**
+   * per vertex: measured on the STmap (true) or inferred, i.e. bridged or extrapolated (false);
+   * null when the API did not say
+   */
+  measured: boolean[] | null;
+  /** share of the track's points (before decimation) that were measured, null when unknown */
+  measuredFrac: number | null;
   /** mean speed in display units */
   meanSpeed: number | null;
   tStart: number;
@@ -134,6 +141,12 @@ function apiSpeeds(speeds: unknown, n: number): (number | null)[] | null {
   return out.some((s) => s !== null) ? out : null;
 }
 
+/** One boolean per vertex, or null unless the API sent a flag for every vertex. */
+export function apiMeasured(measured: unknown, n: number): boolean[] | null {
+  if (!Array.isArray(measured) || measured.length !== n) return null;
+  return measured.every((m) => typeof m === 'boolean') ? (measured as boolean[]).slice() : null;
+}
+
 function mean(xs: readonly (number | null)[]): number | null {
   let sum = 0;
   let count = 0;
@@ -171,6 +184,7 @@ export function decimateIndices(
   speeds: readonly (number | null)[],
   distance: (a: Position2, b: Position2) => number,
   {minDist, maxGap, maxDv}: DecimateOptions,
+  measured: readonly boolean[] | null = null,
 ): number[] {
   const n = path.length;
   if (n <= 2) return Array.from({length: n}, (_, i) => i);
@@ -180,6 +194,8 @@ export function decimateIndices(
     const sv = speeds[i] ?? null;
     const sl = speeds[last] ?? null;
     if (
+      // both vertices around a change between measured and inferred, so that it stays in place
+      (measured !== null && (measured[i] !== measured[i - 1] || measured[i] !== measured[i + 1])) ||
       distance(path[last] as Position2, path[i] as Position2) >= minDist ||
       (times[i] as number) - (times[last] as number) >= maxGap ||
       (sv === null) !== (sl === null) ||
@@ -227,17 +243,23 @@ function featureToRow(
   const allSpeeds = base.map((s) => (s === null ? null : s * unit.factor));
   const meanGiven = given && unit === KMH && isFiniteNumber(p.mean_speed_mps);
   const meanSpeed = meanGiven ? (p.mean_speed_mps as number) * unit.factor : mean(allSpeeds);
+  const allMeasured = apiMeasured(p.measured, fullPath.length);
+  const measuredFrac = allMeasured
+    ? allMeasured.filter(Boolean).length / Math.max(1, allMeasured.length)
+    : null;
   let path = fullPath;
   let times = allTimes;
   let speeds = allSpeeds;
+  let measured = allMeasured;
   if (decimate) {
     const dist = mode === 'geo' ? haversineM : euclid;
     const opts = mode === 'geo' ? DECIMATE_GEO : DECIMATE_PIXEL;
-    const keep = decimateIndices(fullPath, allTimes, allSpeeds, dist, opts);
+    const keep = decimateIndices(fullPath, allTimes, allSpeeds, dist, opts, allMeasured);
     if (keep.length < fullPath.length) {
       path = keep.map((i) => fullPath[i] as Position2);
       times = keep.map((i) => allTimes[i] as number);
       speeds = keep.map((i) => allSpeeds[i] ?? null);
+      measured = allMeasured ? keep.map((i) => allMeasured[i] as boolean) : null;
     }
   }
   return {
@@ -247,6 +269,8 @@ function featureToRow(
     path,
     times,
     speeds,
+    measured,
+    measuredFrac,
     meanSpeed,
     tStart: times[0] as number,
     tEnd: times[times.length - 1] as number,
@@ -297,7 +321,7 @@ export function timeExtent(rows: readonly TrackRow[]): [number, number] {
 export function positionAt(
   row: TrackRow,
   t: number,
-): {position: Position2; speed: number | null} | null {
+): {position: Position2; speed: number | null; measured: boolean | null} | null {
   const {times, path, speeds} = row;
   if (t < row.tStart || t > row.tEnd) return null;
   let lo = 0;
@@ -317,5 +341,8 @@ export function positionAt(
   return {
     position: [a[0] + (b[0] - a[0]) * f, a[1] + (b[1] - a[1]) * f],
     speed: sa !== null && sb !== null ? sa + (sb - sa) * f : (sa ?? sb),
+    // the segment is inferred when either of its vertices is (a bridge starts after the last
+    // measured vertex and ends at the next one)
+    measured: row.measured ? (row.measured[lo] as boolean) && (row.measured[hi] as boolean) : null,
   };
 }

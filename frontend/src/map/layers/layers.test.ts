@@ -6,7 +6,7 @@ import {SPEED_RAMP} from '../colors';
 import {makeGrid} from '../grid';
 import {collectionToTrackSet, type TrackRow} from '../rows';
 import {EXTENT_LAYER_ID, GRID_LAYER_ID, makeExtentLayer, makeGridLayer} from './reference';
-import {GHOST_COLOR, makeTracksLayer, rowColors, TRACKS_LAYER_ID} from './tracks';
+import {GHOST_COLOR, INFERRED_ALPHA, makeTracksLayer, rowColors, TRACKS_LAYER_ID} from './tracks';
 import {HEADS_LAYER_ID, headsAt, makeHeadsLayer, makeTripsLayer, TRIPS_LAYER_ID} from './trips';
 
 const rows = collectionToTrackSet(GEO_TRACKS).rows;
@@ -48,6 +48,35 @@ describe('tracks layer', () => {
       [...SPEED_RAMP[SPEED_RAMP.length - 1]!, 255],
       [...SPEED_RAMP[SPEED_RAMP.length - 1]!, 255],
     ]);
+  });
+});
+
+describe('inferred stretches', () => {
+  const fc = structuredClone(GEO_TRACKS);
+  fc.features[1]!.properties.measured = [true, true, false];
+  const flagged = collectionToTrackSet(fc, {decimate: false}).rows;
+  const faded = Math.round(255 * INFERRED_ALPHA);
+
+  it('fades the vertices that were not measured, on the map and in the trails', () => {
+    const colors = rowColors(flagged[1] as TrackRow, domain);
+    expect(colors.map((c) => c[3])).toEqual([255, 255, faded]);
+    // same hue: only the opacity tells inferred from measured
+    expect(colors[2]?.slice(0, 3)).toEqual(colors[0]?.slice(0, 3));
+    const trips = makeTripsLayer(flagged, {domain, currentTime: 12});
+    const getColor = trips.props.getColor as unknown as Accessor<TrackRow, number[][]>;
+    expect(getColor(flagged[1] as TrackRow).map((c) => c[3])).toEqual([255, 255, faded]);
+    // no flags (older jobs): drawn as before
+    expect(rowColors(flagged[0] as TrackRow, domain).every((c) => c[3] === 255)).toBe(true);
+  });
+
+  it('draws a faded head while the vehicle is inferred', () => {
+    const at = (t: number) => headsAt(flagged, t).find((h) => h.row.id === 'b2')!;
+    expect(at(12.25).measured).toBe(true);
+    expect(at(12.75).measured).toBe(false);
+    const layer = makeHeadsLayer([at(12.25), at(12.75)], {domain, currentTime: 12.75});
+    const fill = layer.props.getFillColor as unknown as Accessor<unknown, number[]>;
+    expect(fill(at(12.25))[3]).toBe(255);
+    expect(fill(at(12.75))[3]).toBe(faded);
   });
 });
 

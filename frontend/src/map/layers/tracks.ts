@@ -21,9 +21,18 @@ export interface TracksLayerOptions {
   width?: number;
 }
 
-/** Per-vertex colours of a row in a speed domain (the PathLayer accepts Color[] per path). */
+/** Opacity of the inferred stretches (bridged or extrapolated) relative to the measured ones. */
+export const INFERRED_ALPHA = 0.35;
+
+/**
+ * Per-vertex colours of a row in a speed domain (the PathLayer accepts Color[] per path); the
+ * vertices that were not measured on the STmap (bridged, extrapolated) are faded.
+ */
 export function rowColors(row: TrackRow, domain: Domain, alpha = 255): RGBA[] {
-  return row.speeds.map((s) => speedColor(s, domain, alpha));
+  const m = row.measured;
+  return row.speeds.map((s, i) =>
+    speedColor(s, domain, m && m[i] === false ? Math.round(alpha * INFERRED_ALPHA) : alpha),
+  );
 }
 
 /** All trajectories, coloured per vertex by speed. Pickable for the tooltip. */

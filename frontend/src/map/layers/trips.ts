@@ -2,7 +2,7 @@ import {TripsLayer} from '@deck.gl/geo-layers';
 import {ScatterplotLayer} from '@deck.gl/layers';
 import {type Domain, type RGBA, speedColor} from '../colors';
 import {type Position2, positionAt, type TrackRow} from '../rows';
-import {NO_DEPTH_TEST, rowColors} from './tracks';
+import {INFERRED_ALPHA, NO_DEPTH_TEST, rowColors} from './tracks';
 
 export const TRIPS_LAYER_ID = 'trips';
 export const HEADS_LAYER_ID = 'heads';
@@ -46,6 +46,8 @@ export interface Head {
   row: TrackRow;
   position: Position2;
   speed: number | null;
+  /** the position is measured on the STmap (false: bridged or extrapolated; null: unknown) */
+  measured: boolean | null;
 }
 
 /** Where each vehicle is at time t (only rows alive at t). */
@@ -53,12 +55,15 @@ export function headsAt(rows: readonly TrackRow[], t: number): Head[] {
   const heads: Head[] = [];
   for (const row of rows) {
     const at = positionAt(row, t);
-    if (at) heads.push({row, position: at.position, speed: at.speed});
+    if (at) heads.push({row, position: at.position, speed: at.speed, measured: at.measured});
   }
   return heads;
 }
 
-/** A dot at the head of every trail, in the vehicle's current speed colour. */
+/**
+ * A dot at the head of every trail, in the vehicle's current speed colour; hollow (a faded fill)
+ * while the head is inferred, not measured.
+ */
 export function makeHeadsLayer(
   heads: readonly Head[],
   {domain, visible = true}: TripsLayerOptions,
@@ -67,7 +72,8 @@ export function makeHeadsLayer(
     id: HEADS_LAYER_ID,
     data: heads as Head[],
     getPosition: (h) => h.position,
-    getFillColor: (h): RGBA => speedColor(h.speed, domain),
+    getFillColor: (h): RGBA =>
+      speedColor(h.speed, domain, h.measured === false ? Math.round(255 * INFERRED_ALPHA) : 255),
     getLineColor: HEAD_OUTLINE,
     getRadius: 4.5,
     radiusUnits: 'pixels',
