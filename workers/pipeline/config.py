@@ -350,6 +350,14 @@ class EngineParams:
         "vehicle when its front pixel looks through that vehicle's body box in at least this "
         "fraction of the moving frames (replaces the rigid-offset test)",
     )
+    dedup_loose_along_frac: float = _f(
+        0.08,
+        ge=0.0,
+        le=0.5,
+        description="with a calibrated camera: a second pass for fronts locked up to this far "
+        "apart along the lane (of the diagonal; a tall vehicle near the camera), decided by the "
+        "body test and the rigid offset together (0: off)",
+    )
     dedup_body_length_m: float = _f(10.0, gt=0.0, le=30.0)
     dedup_body_width_m: float = _f(2.2, gt=0.0, le=5.0)
     dedup_body_height_m: float = _f(3.8, gt=0.0, le=6.0)

@@ -518,6 +518,13 @@ class ScanlineEngine:
                     {ln.sl.id: ln.pix for ln in self._lanes},
                     BodyBox(p.dedup_body_length_m, p.dedup_body_width_m, p.dedup_body_height_m),
                 ),
+                loose_along_px=p.dedup_loose_along_frac * diag
+                if p.dedup_loose_along_frac > 0
+                else None,
+                farther=_farther_test(self.camera, {ln.sl.id: ln.pix for ln in self._lanes})
+                if self.camera is not None and p.dedup_loose_along_frac > 0
+                else None,
+                extent=_extent_test({ln.sl.id: ln.ground_m for ln in self._lanes}),
                 body_frac=p.dedup_body_frac,
             )
         lanes = {ln.sl.id: ln for ln in self._lanes}
@@ -719,6 +726,92 @@ def _body_test(
         if int(known.sum()) < min_frames:
             return None
         return float(hits[known].mean())
+
+    return test
+
+
+#: a pair locked only loosely (beyond ``along_px``) is judged when one of them moves in at
+#: least this share of their common frames
+LOOSE_MOVING_FRAC = 0.5
+
+#: ...and its weaker strand is at most this share of the other's length (a sliver of a body)
+LOOSE_EXTENT_FRAC = 0.6
+
+
+def _extent_test(ground: dict[str, F64 | None]) -> Callable[[EngineTrack], float | None]:
+    """Median ground length (front to measured rear) of a track's strand, or None."""
+
+    def extent(t: EngineTrack) -> float | None:
+        g = ground.get(t.scanline_id)
+        ok = np.isfinite(t.rear_s_px)
+        if g is None or int(ok.sum()) < 5:
+            return None
+        rows = np.arange(g.size, dtype=np.float64)
+        length = np.interp(t.s_px[ok], rows, g) - np.interp(t.rear_s_px[ok], rows, g)
+        return float(np.median(length))
+
+    return extent
+
+
+#: which of two locked tracks is seen farther from the camera (0: the first, 1: the second,
+#: None: neither clearly)
+FartherTest = Callable[[EngineTrack, EngineTrack, I64], "int | None"]
+
+
+def _farther_test(
+    camera: Camera, lanes: dict[str, I64], margin_m: float = 0.5, stride: int = 3
+) -> FartherTest:
+    """The ``farther`` test of :func:`deduplicate` for a calibrated camera.
+
+    A vehicle's image is its footprint plus its body projected *away* from the camera: it can
+    invade the scanline of a lane beyond it, never one between it and the camera. For each
+    frame, each front is located on the ground under its pixel and the other scanline's ground
+    point nearest to it is found; the scanline whose points lie farther from the point below the
+    camera (by at least ``margin_m``, median over the frames) is the one beyond, and its track
+    the candidate invader.
+    """
+    from pipeline.georef import metres_per_unit  # pyproj: only when calibrated
+
+    mpu = metres_per_unit(camera.crs)
+    origin, _ = camera.pixel_to_ray(np.zeros((1, 2)))
+    nadir = np.asarray(origin, dtype=np.float64)[:2]
+    ground: dict[str, F64] = {}
+
+    def lane_ground(sid: str) -> F64:
+        if sid not in ground:
+            g = np.asarray(camera.pixel_to_ground(lanes[sid].astype(np.float64)))[:, :2]
+            ground[sid] = g[np.isfinite(g).all(axis=1)]
+        return ground[sid]
+
+    def front_ground(t: EngineTrack, fr: I64) -> F64:
+        i = fr - int(t.frames[0])
+        g = camera.pixel_to_ground(np.stack([t.u[i], t.v[i]], axis=1))
+        return np.asarray(g, dtype=np.float64)[:, :2]
+
+    def beyond(p: F64, other: F64) -> F64:
+        """How much farther from the nadir the other lane lies than ``p``, beside ``p``."""
+        if other.shape[0] == 0:
+            return np.full(p.shape[0], np.nan)
+        k = np.argmin(((p[:, None, :] - other[None, :, :]) ** 2).sum(axis=2), axis=1)
+        q = other[k]
+        return np.asarray(
+            (np.hypot(*(q - nadir).T) - np.hypot(*(p - nadir).T)) * mpu, dtype=np.float64
+        )
+
+    def test(a: EngineTrack, b: EngineTrack, frames: I64) -> int | None:
+        fr = frames[::stride]
+        if fr.size < 3:
+            return None
+        # > 0: b's lane lies beyond a's
+        d = np.concatenate([
+            beyond(front_ground(a, fr), lane_ground(b.scanline_id)),
+            -beyond(front_ground(b, fr), lane_ground(a.scanline_id)),
+        ])  # fmt: skip
+        d = d[np.isfinite(d)]
+        if d.size < 3:
+            return None
+        m = float(np.median(d))
+        return None if abs(m) < margin_m else (1 if m > 0 else 0)
 
     return test
 
@@ -1176,6 +1269,9 @@ def deduplicate(
     rigid_px: float = math.inf,
     body: BodyTest | None = None,
     body_frac: float = 0.7,
+    loose_along_px: float | None = None,
+    farther: FartherTest | None = None,
+    extent: Callable[[EngineTrack], float | None] | None = None,
 ) -> list[EngineTrack]:
     """Drop tracks that are another scanline's vehicle invading this scanline.
 
@@ -1192,6 +1288,17 @@ def deduplicate(
     side by side in parallel lanes — a platoon leaving a green light — drift relative to
     each other and are both kept. With a calibrated camera the ``body`` test decides
     instead: the invader's front pixel looks through the other vehicle's body.
+
+    With a calibrated camera and ``loose_along_px``, a second pass takes the pairs locked only
+    within ``loose_along_px`` along the lane: a tall vehicle near the camera invades the next
+    lane further along than ``along_px``. Such a pair must pass the body test *and* the rigid
+    offset, one of the two must move in at least half of their common frames (standing side
+    by side in a queue tells nothing), the track it would be kept for must not itself be
+    seen beyond a vehicle it is locked to in the first pass (``farther``: an invader of a
+    third lane, whose body box would be placed at its false front), and the dropped strand
+    must be a sliver of the other (``extent``: the part of a body that reaches over the next
+    scanline is shorter than the vehicle's strand on its own; a car driving beside it draws
+    one as long).
 
     Parameters
     ----------
@@ -1210,6 +1317,13 @@ def deduplicate(
         wherever it returns a value.
     body_frac : float
         The weak track is an invader when ``body`` returns at least this.
+    loose_along_px : float, optional
+        Along-lane offset of the second pass (needs ``body``).
+    farther : callable (a, b, frames) -> 0, 1 or None, optional
+        Which of two tracks is seen beyond the other from the camera (:func:`_farther_test`).
+    extent : callable (track) -> float or None, optional
+        Length of a track's strand (front to rear, median; metres on the ground when
+        calibrated); the second pass needs it.
 
     Returns
     -------
@@ -1222,48 +1336,69 @@ def deduplicate(
     f1 = np.array([int(t.frames[-1]) for t in tracks])
     order = np.argsort(f0, kind="stable")
     drop = np.zeros(n, dtype=bool)
-    for ii, i in enumerate(order):
-        for j in order[ii + 1 :]:
-            if f0[j] > f1[i]:
-                break
-            ti, tj = tracks[i], tracks[j]
-            if ti.scanline_id == tj.scanline_id or drop[i] or drop[j]:
-                continue
-            a = max(f0[i], f0[j])
-            b = min(f1[i], f1[j])
-            common = b - a + 1
-            shorter = min(f1[i] - f0[i] + 1, f1[j] - f0[j] + 1)
-            if common < 10 or common < overlap * shorter:
-                continue
-            si = slice(a - f0[i], b - f0[i] + 1)
-            sj = slice(a - f0[j], b - f0[j] + 1)
-            mi = np.abs(np.gradient(ti.s_px[si])) > 0.3 if common > 1 else np.zeros(common, bool)
-            mj = np.abs(np.gradient(tj.s_px[sj])) > 0.3 if common > 1 else np.zeros(common, bool)
-            moving = mi | mj
-            if moving.sum() < 10:
-                continue
-            pi = np.stack([ti.u[si], ti.v[si]], axis=1)[moving]
-            pj = np.stack([tj.u[sj], tj.v[sj]], axis=1)[moving]
-            d = np.hypot(*(pi - pj).T)
-            lat = _polyline_distance(pi, polylines[tj.scanline_id])
-            along = np.sqrt(np.maximum(d * d - lat * lat, 0.0))
-            locked = (lat <= lateral_px) & (along <= along_px)
-            if float(np.mean(locked)) < overlap:
-                continue
-            weak, strong = (i, j) if ti.strength < tj.strength else (j, i)
-            if tracks[weak].strength > ratio * tracks[strong].strength:
-                continue
-            frac = None
-            if body is not None:
+    #: seen beyond a track it is locked to in the first pass (an invader or not)
+    beyond = np.zeros(n, dtype=bool)
+    # the pairs locked within along_px first: an invader they drop cannot then take a real
+    # vehicle of the lane beyond it with it, in a pair locked only loosely
+    passes = (False, True) if body is not None and loose_along_px is not None else (False,)
+    for loose in passes:
+        for ii, i in enumerate(order):
+            for j in order[ii + 1 :]:
+                if f0[j] > f1[i]:
+                    break
+                ti, tj = tracks[i], tracks[j]
+                if ti.scanline_id == tj.scanline_id or drop[i] or drop[j]:
+                    continue
+                a = max(f0[i], f0[j])
+                b = min(f1[i], f1[j])
+                common = b - a + 1
+                shorter = min(f1[i] - f0[i] + 1, f1[j] - f0[j] + 1)
+                if common < 10 or common < overlap * shorter:
+                    continue
+                si = slice(a - f0[i], b - f0[i] + 1)
+                sj = slice(a - f0[j], b - f0[j] + 1)
+                mi = np.abs(np.gradient(ti.s_px[si])) > 0.3
+                mj = np.abs(np.gradient(tj.s_px[sj])) > 0.3
+                moving = mi | mj
+                if moving.sum() < 10:
+                    continue
+                pi = np.stack([ti.u[si], ti.v[si]], axis=1)[moving]
+                pj = np.stack([tj.u[sj], tj.v[sj]], axis=1)[moving]
+                d = np.hypot(*(pi - pj).T)
+                lat = _polyline_distance(pi, polylines[tj.scanline_id])
+                along = np.sqrt(np.maximum(d * d - lat * lat, 0.0))
+                strict = float(np.mean((lat <= lateral_px) & (along <= along_px))) >= overlap
+                if strict == loose:
+                    continue  # a strict pair in the second pass was decided in the first
+                if loose and (
+                    float(np.mean((lat <= lateral_px) & (along <= loose_along_px))) < overlap
+                    or moving.sum() < LOOSE_MOVING_FRAC * common
+                ):
+                    continue
                 fr = np.arange(a, b + 1, dtype=np.int64)[moving]
-                frac = body(tracks[weak], tracks[strong], fr)
-            if frac is not None:
-                # calibrated: the weak front must look through the strong vehicle's body
-                if frac >= body_frac:
-                    drop[weak] = True
-                continue
-            off = pi - pj
-            if float(np.hypot(*off.std(axis=0))) > rigid_px:
-                continue  # not one rigid body: two vehicles side by side
-            drop[weak] = True
+                k = farther(ti, tj, fr) if farther is not None else None
+                if k is not None and not loose:
+                    beyond[(i, j)[k]] = True
+                weak, strong = (i, j) if ti.strength < tj.strength else (j, i)
+                if tracks[weak].strength > ratio * tracks[strong].strength:
+                    continue
+                if loose and beyond[strong]:
+                    continue  # its "vehicle" is itself seen beyond a vehicle of a third lane
+                if loose:
+                    ew = extent(tracks[weak]) if extent is not None else None
+                    es = extent(tracks[strong]) if extent is not None else None
+                    if ew is None or es is None or ew > LOOSE_EXTENT_FRAC * es:
+                        continue  # not a sliver of the other: a vehicle of its own beside it
+                off = pi - pj
+                rigid = float(np.hypot(*off.std(axis=0))) <= rigid_px
+                frac = body(tracks[weak], tracks[strong], fr) if body is not None else None
+                if frac is not None:
+                    # calibrated: the weak front must look through the strong vehicle's body
+                    # (and, locked only loosely, keep a rigid offset from its front too)
+                    if frac >= body_frac and (rigid or not loose):
+                        drop[weak] = True
+                    continue
+                if loose or not rigid:
+                    continue  # not one rigid body: two vehicles side by side
+                drop[weak] = True
     return [t for k, t in enumerate(tracks) if not drop[k]]

@@ -233,3 +233,120 @@ def test_driving_fronts_too_close_for_their_speed_are_one_vehicle() -> None:
     # a follower 12 m behind at 10 m/s (0.75 s behind a 4.5 m car: close, but a car)
     follower = _lane_track(cam, y - 8.0, True, 50.0)
     assert len(merge_moving_edges([real, follower], cam, 3.0, 30, headway_frames=0.15 * 30)) == 2
+
+
+def _pair(along: float, drift: float = 0.0, stand: int = 0) -> tuple[EngineTrack, EngineTrack]:
+    """A real front on lane A and the body it draws on lane B, ``along`` px further along."""
+    n = 120
+    s = np.concatenate([np.linspace(0.0, 600.0, n - stand), np.full(stand, 600.0)])
+    a = _track("A", s, np.column_stack([np.full(n, 100.0), s]), 100.0)
+    off = along + drift * np.linspace(-1.0, 1.0, n)
+    b = _track("B", s + off, np.column_stack([np.full(n, 150.0), s + off]), 50.0)
+    return a, b
+
+
+POLYS = {"A": np.array([[100.0, 0.0], [100.0, 1000.0]]), "B": np.array([[150.0, 0.0], [150.0, 1000.0]])}
+
+
+def _always(weak: EngineTrack, strong: EngineTrack, frames: np.ndarray) -> float | None:
+    return 1.0
+
+
+#: strand lengths: lane A's vehicle 10 m, the sliver of it over lane B 3 m, lane C's own 9 m
+LENGTHS = {"A": 10.0, "B": 3.0, "C": 9.0}
+
+
+def _extent(t: EngineTrack) -> float | None:
+    return LENGTHS[t.scanline_id]
+
+
+def test_loose_pass_drops_a_tall_body_locked_further_along() -> None:
+    """Locked 90 px along (beyond along_px 60): the second pass needs the body test and a
+    rigid offset, and motion."""
+
+    def dedup(tracks: list[EngineTrack], **kw: object) -> list[str]:
+        kw.setdefault("extent", _extent)
+        out = deduplicate(tracks, POLYS, 60.0, 120.0, 0.8, 1.0, 15.0, **kw)  # type: ignore[arg-type]
+        return sorted(t.scanline_id for t in out)
+
+    a, b = _pair(90.0)
+    assert dedup([a, b], body=_always) == ["A", "B"]  # one pass: too far along
+    assert dedup([a, b], body=_always, loose_along_px=120.0) == ["A"]
+    # the second pass is for calibrated cameras only: pixels alone keep both
+    assert dedup([a, b], loose_along_px=120.0) == ["A", "B"]
+    # the body test says no: kept
+    assert dedup([a, b], body=lambda w, s, f: 0.2, loose_along_px=120.0) == ["A", "B"]
+    # two vehicles drifting apart side by side are not one rigid body, even through the box
+    a, b = _pair(90.0, drift=40.0)
+    assert dedup([a, b], body=_always, loose_along_px=120.0) == ["A", "B"]
+    # ...nor two that mostly stand side by side in a queue
+    a, b = _pair(90.0, stand=80)
+    assert dedup([a, b], body=_always, loose_along_px=120.0) == ["A", "B"]
+    # a strand as long as the other's is a vehicle of its own, driving beside it
+    a, b = _pair(90.0)
+    assert dedup([a, b], body=_always, loose_along_px=120.0, extent=lambda t: 9.0) == ["A", "B"]
+    # lengths unknown (no rear measured): nothing is dropped in the second pass
+    assert dedup([a, b], body=_always, loose_along_px=120.0, extent=lambda t: None) == ["A", "B"]
+
+
+def test_loose_pass_keeps_a_vehicle_whose_partner_is_itself_an_invader() -> None:
+    """Lane A's vehicle draws a strong strand on lane B (locked strictly); lane C's own vehicle
+    is locked loosely to that strand (a short one, as if it were a sliver of it). The strand's
+    body box stands at a false front, so it takes nothing with it."""
+    n = 120
+    s = np.linspace(0.0, 600.0, n)
+    a = _track("A", s, np.column_stack([np.full(n, 100.0), s]), 60.0)
+    b = _track("B", s + 5, np.column_stack([np.full(n, 150.0), s + 5]), 200.0)
+    c = _track("C", s + 95, np.column_stack([np.full(n, 200.0), s + 95]), 80.0)
+    polys = {**POLYS, "C": np.array([[200.0, 0.0], [200.0, 1000.0]])}
+    # the body test: B's strand fails in A's box (the stronger one is asked about: no), C's
+    # front looks through the box placed at B's front
+    def body(weak: EngineTrack, strong: EngineTrack, frames: np.ndarray) -> float | None:
+        return 1.0 if (weak.scanline_id, strong.scanline_id) == ("C", "B") else 0.0
+
+    def farther(x: EngineTrack, y: EngineTrack, frames: np.ndarray) -> int | None:
+        rank = {"A": 0, "B": 1, "C": 2}  # A nearest the camera
+        return 0 if rank[x.scanline_id] > rank[y.scanline_id] else 1
+
+    kw = {"body": body, "loose_along_px": 120.0, "extent": lambda t: {"A": 10.0, "B": 10.0, "C": 3.0}[t.scanline_id]}
+    out = deduplicate([a, b, c], polys, 60.0, 120.0, 0.8, 1.0, 15.0, **kw)  # type: ignore[arg-type]
+    assert sorted(t.scanline_id for t in out) == ["A", "B"]  # without the camera's geometry
+    out = deduplicate([a, b, c], polys, 60.0, 120.0, 0.8, 1.0, 15.0, farther=farther, **kw)  # type: ignore[arg-type]
+    assert sorted(t.scanline_id for t in out) == ["A", "B", "C"]
+
+
+def test_farther_test_knows_which_lane_lies_beyond() -> None:
+    from pipeline.engine import _farther_test
+
+    cam = _camera()  # above x = 0, 20 m south of the origin, looking north
+    # lanes 8 and 11.5 m east of the camera's line of sight: the second one lies beyond
+    y = np.linspace(10.0, 30.0, 60)
+
+    def lane(x: float) -> np.ndarray:
+        return np.rint(_pixels(cam, np.column_stack([np.full(60, x), y, np.zeros(60)]))).astype(np.int64)
+
+    lanes = {"A": lane(8.0), "B": lane(11.5)}
+    test = _farther_test(cam, lanes)
+    ya = np.linspace(12.0, 25.0, 40)
+    near = _track("A", ya, _pixels(cam, np.column_stack([np.full(40, 8.0), ya, np.zeros(40)])), 1.0)
+    # the roof of the same vehicle, seen on lane B's scanline, and located on its ground
+    far = _track("B", ya, _pixels(cam, np.column_stack([np.full(40, 11.5), ya + 1.5, np.zeros(40)])), 1.0)
+    fr = np.arange(40, dtype=np.int64)
+    assert test(near, far, fr) == 1 and test(far, near, fr) == 0
+    # two fronts on one line seen from the camera: neither lies beyond
+    same = _track("B", ya, np.column_stack([near.u, near.v]), 1.0)
+    assert test(near, same, fr) is None
+
+
+def test_strand_extent_is_measured_on_the_ground() -> None:
+    from pipeline.engine import _extent_test
+
+    rows = np.linspace(100.0, 200.0, 20)
+    t = _track("A", rows, np.column_stack([rows, rows]), 1.0)
+    t.rear_s_px = rows - 40.0  # 40 px long
+    ext = _extent_test({"A": np.arange(400, dtype=np.float64) * 0.25, "B": None})
+    assert ext(t) == 10.0  # 0.25 m per row
+    t.rear_s_px[:17] = np.nan  # rears seen in 3 frames only: unknown
+    assert ext(t) is None
+    t.scanline_id = "B"  # a scanline with no ground map
+    assert ext(t) is None
