@@ -180,6 +180,17 @@ class Track(Base):
     t_end: Mapped[float] = mapped_column(Float)
     n_points: Mapped[int] = mapped_column(Integer)
     mean_speed_mps: Mapped[float | None] = mapped_column(Float)
+    #: the vehicle summary (``pipeline.vehicles``, as in ``vehicles.csv``; migration 0003): when
+    #: the front reached the scanline's first and last point (None: not inside the clip, or
+    #: lost), their difference, the progress along the scanline, the share of measured points,
+    #: and when georeferenced the distance driven and the largest speed
+    entry_time_s: Mapped[float | None] = mapped_column(Float)
+    exit_time_s: Mapped[float | None] = mapped_column(Float)
+    travel_time_s: Mapped[float | None] = mapped_column(Float)
+    progress_px: Mapped[float | None] = mapped_column(Float)
+    measured_frac: Mapped[float | None] = mapped_column(Float)
+    distance_m: Mapped[float | None] = mapped_column(Float)
+    max_speed_mps: Mapped[float | None] = mapped_column(Float)
     geom: Mapped[WKBElement | None] = mapped_column(Geometry("LINESTRING", srid=4326))
     pixel_geom: Mapped[WKBElement] = mapped_column(Geometry("LINESTRING", srid=0))
 

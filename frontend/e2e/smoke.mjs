@@ -197,6 +197,16 @@ async function main() {
     const countsHref = await page.locator('[data-testid="download-counts"]').getAttribute('href');
     const countsRes = countsHref ? await page.request.get(new URL(countsHref, URL_).href) : null;
     const countsHeader = countsRes?.ok() ? (await countsRes.text()).split('\n')[0] : null;
+    // ... and the vehicles link the job's vehicle table (one row per vehicle)
+    const vehiclesHref = await page
+      .locator('[data-testid="download-vehicles"]')
+      .getAttribute('href');
+    const vehiclesRes = vehiclesHref
+      ? await page.request.get(new URL(vehiclesHref, URL_).href)
+      : null;
+    const vehicleRows = vehiclesRes?.ok()
+      ? (await vehiclesRes.text()).trim().split('\n').length - 1
+      : null;
     // the legend explains the faded (inferred) stretches when the job has any
     const inferredLegend = await page.locator('[data-testid="legend-inferred"]').count();
     const png = PNG.sync.read(buffer);
@@ -211,6 +221,7 @@ async function main() {
       warnings,
       scanlineWarnings,
       countsHeader,
+      vehicleRows,
       inferredLegend,
       mapPixels: area,
       elapsedMs: Date.now() - started,

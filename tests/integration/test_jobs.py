@@ -320,3 +320,60 @@ def test_trajectories_download_as_csv(api_client, finished_job):
     # measured: 1 where the front was seen on the STmap, 0 where extrapolated or bridged
     assert {row["measured"] for row in rows} <= {"0", "1"}
     assert sum(row["measured"] == "1" for row in rows) >= 0.5 * len(rows)
+
+
+def test_vehicles_are_the_clis_vehicle_table(api_client, finished_job, demo_scene, tmp_path):
+    """GET /api/v1/vehicles serves what `simt process` writes to vehicles.csv for the same clip."""
+    import csv
+    import subprocess
+    import sys
+
+    job, _ = finished_job
+    rows = api_client.get(f"/api/v1/vehicles?job={job['id']}").json()
+    assert len(rows) == job["track_count"]
+    assert rows == sorted(rows, key=lambda r: (r["first_time_s"], r["track_id"]))
+    out = tmp_path / "cli"
+    subprocess.run(
+        [sys.executable, "-m", "simt", "process", str(demo_scene / "video.mp4"), "--scanlines",
+         str(demo_scene / "scanlines.json"), "--calibration", str(demo_scene / "camera.json"),
+         "--out", str(out), "--no-stmaps", "--quiet"],
+        check=True, capture_output=True,
+    )  # fmt: skip
+    with (out / "vehicles.csv").open(newline="") as fh:
+        cli = list(csv.DictReader(fh))
+
+    cols = ("first_time_s", "entry_time_s", "exit_time_s", "travel_time_s", "max_speed_mps")
+
+    def values(r: dict) -> tuple:
+        return (r["scanline_id"], *(None if r[k] in (None, "") else float(r[k]) for k in cols))
+
+    def order(v: tuple) -> tuple:  # to a tenth of a second (the CLI rounds), ties by the rest
+        return (v[0], *(-1.0 if x is None else round(x, 1) for x in v[1:]))
+
+    api_v, cli_v = sorted(map(values, rows), key=order), sorted(map(values, cli), key=order)
+    assert len(api_v) == len(cli_v)
+    for a, c in zip(api_v, cli_v, strict=True):  # the CLI's file rounds to a few decimals
+        assert a[0] == c[0] and all(
+            (x is None and y is None) or (x is not None and y is not None and abs(x - y) < 0.02)
+            for x, y in zip(a[1:], c[1:], strict=True)
+        ), (a, c)
+    # the demo has whole passages, and speeds (it is georeferenced)
+    full = [r for r in rows if r["travel_time_s"] is not None]
+    assert full and all(abs(r["exit_time_s"] - r["entry_time_s"] - r["travel_time_s"]) < 1e-6 for r in full)
+    assert all(r["distance_m"] is not None and r["max_speed_mps"] >= r["mean_speed_mps"] for r in full)
+    # one scanline; the CSV has the same rows
+    sid = rows[0]["scanline_id"]
+    one = api_client.get(f"/api/v1/vehicles?job={job['id']}&scanline={sid}").json()
+    assert one == [r for r in rows if r["scanline_id"] == sid]
+    res = api_client.get(f"/api/v1/vehicles.csv?job={job['id']}")
+    assert res.status_code == 200 and res.headers["content-type"].startswith("text/csv")
+    table = list(csv.DictReader(res.text.splitlines()))
+    assert [r["track_id"] for r in table] == [r["track_id"] for r in rows]
+    assert set(table[0]) >= {"entry_time_s", "exit_time_s", "travel_time_s", "measured_frac"}
+
+
+def test_vehicles_of_an_unfinished_or_unknown_job(api_client):
+    import uuid
+
+    assert api_client.get(f"/api/v1/vehicles?job={uuid.uuid4()}").status_code == 404
+    assert api_client.get("/api/v1/vehicles?job=nope").status_code == 422

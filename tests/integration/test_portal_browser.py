@@ -85,6 +85,8 @@ def test_portal_draws_trajectories_in_chromium(portal, finished_job, tmp_path):
     assert result["inferredLegend"] == 1
     # the Counts link downloads the job's count table
     assert result["countsHeader"] == "scanline_id,movement,bin_start_s,bin_end_s,vehicles"
+    # ... and the Vehicles link the job's vehicle table, one row per track
+    assert result["vehicleRows"] == job["track_count"]
 
 
 def test_simt_submit_has_a_stream_recorded(portal, demo_scene, tmp_path):

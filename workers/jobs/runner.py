@@ -111,6 +111,7 @@ def run_job(job_id: uuid.UUID, *, task_id: str) -> str:
     """Run one attempt of ``job_id``. Returns what happened: ``succeeded``, ``failed``, ``skipped``…"""
     from jobs.process import process_video  # the heavy imports (cv2, av) live in the worker only
     from pipeline.scanline import parse_scanlines
+    from pipeline.vehicles import vehicle_rows
 
     settings = get_settings()
     with session_scope() as db:
@@ -161,6 +162,16 @@ def run_job(job_id: uuid.UUID, *, task_id: str) -> str:
                 source.close()  # the connection, should process_video fail before reading
         progress(_PROCESS_SHARE, "saving")
         movements = {s.id: s.movement for s in scanlines}
+        # the vehicle summary of vehicles.csv, stored with each track (GET /api/v1/vehicles)
+        summaries = {
+            row["track_id"]: row
+            for row in vehicle_rows(
+                result.tracks,
+                {s.id: float(s.arclength()[-1]) for s in scanlines},
+                movements,
+                clip_s=(0.0, (result.frames - 1) / result.fps if result.fps else 0.0),
+            )
+        }
         with session_scope() as db:
             job = jobs_service.lock_for_finish(db, job_id, claim.lease)
             n = tracks_service.replace_job_tracks(
@@ -169,6 +180,7 @@ def run_job(job_id: uuid.UUID, *, task_id: str) -> str:
                 camera_id=camera_id,
                 tracks=result.tracks,
                 movements=movements,
+                vehicles=summaries,
             )
             summary = _summary(result)
             summary["stored_tracks"] = n

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 import uuid
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from typing import Any, Protocol
 
 from sqlalchemy import delete, insert, select, text
@@ -38,9 +38,25 @@ class TrackLike(Protocol):
     def measured(self) -> Any: ...  # per frame bool, or None when unknown
 
 
+#: per-vehicle values stored with each track (``vehicles.csv`` columns; migration 0003)
+VEHICLE_FIELDS = (
+    "entry_time_s",
+    "exit_time_s",
+    "travel_time_s",
+    "progress_px",
+    "measured_frac",
+    "distance_m",
+    "max_speed_mps",
+)
+
+
 def _f(x: Any) -> float | None:
     x = float(x)
     return None if math.isnan(x) or math.isinf(x) else x
+
+
+def _opt(x: Any) -> float | None:
+    return None if x is None else _f(x)
 
 
 def _linestring(xs: Iterable[float], ys: Iterable[float], srid: int) -> str | None:
@@ -65,8 +81,12 @@ def replace_job_tracks(
     camera_id: uuid.UUID,
     tracks: Sequence[TrackLike],
     movements: dict[str, str | None],
+    vehicles: Mapping[str, Mapping[str, Any]] | None = None,
 ) -> int:
     """Delete whatever a previous attempt of this job wrote, then insert ``tracks``.
+
+    ``vehicles`` maps a track id to its vehicle summary (the worker's ``pipeline.vehicles``
+    rows: :data:`VEHICLE_FIELDS` are stored with the track).
 
     Runs inside the caller's transaction together with the job's state change, so readers see
     either no results or all of them, never a half-written set.
@@ -104,6 +124,7 @@ def replace_job_tracks(
                 else None,
                 "geom": _linestring(lon, lat, 4326) if lon and lat else None,
                 "pixel_geom": _linestring(map(float, tr.u), map(float, tr.v), 0),
+                **{k: _opt((vehicles or {}).get(tr.track_id, {}).get(k)) for k in VEHICLE_FIELDS},
             }
         )
         for i in range(n):

@@ -298,6 +298,15 @@ export function TrackMap({set, job}: TrackMapProps) {
           >
             Counts CSV
           </a>
+          <a
+            className="mapinfo__download"
+            href={`/api/v1/vehicles.csv?job=${encodeURIComponent(jobId)}`}
+            download
+            title="One row per vehicle: entry and exit times, travel time, speeds"
+            data-testid="download-vehicles"
+          >
+            Vehicles CSV
+          </a>
         </div>
         {warnings.length ? (
           <button

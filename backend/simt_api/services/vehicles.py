@@ -1,0 +1,84 @@
+"""One row per vehicle of a finished job: the ``vehicles.csv`` of ``simt process`` from PostGIS.
+
+The worker computes each track's vehicle summary with ``pipeline.vehicles`` (the rule of
+``simt evaluate`` for entry and exit times) and stores it with the track (migration 0003); this
+module only reads it back, in the order and columns of ``vehicles.csv``.
+"""
+
+from __future__ import annotations
+
+import math
+import uuid
+from typing import Any
+
+from sqlalchemy import select
+from sqlalchemy.orm import Session
+
+from simt_api.errors import Conflict
+from simt_api.models import JobState, Track
+from simt_api.services import jobs as jobs_service
+
+#: the columns of ``vehicles.csv``; the world ones are filled only for georeferenced jobs
+COLUMNS = (
+    "track_id", "scanline_id", "movement", "first_time_s", "last_time_s", "entry_time_s",
+    "exit_time_s", "travel_time_s", "progress_px", "measured_frac", "distance_m",
+    "mean_speed_mps", "max_speed_mps",
+)  # fmt: skip
+
+
+def job_vehicles(
+    db: Session, job_id: uuid.UUID, scanline: str | None = None
+) -> list[dict[str, Any]]:
+    """The job's vehicles, ordered by first time (then id), as :data:`COLUMNS` dicts.
+
+    Raises
+    ------
+    NotFound
+        No such job.
+    Conflict
+        The job has not succeeded (its tracks are not final).
+    """
+    job = jobs_service.get(db, job_id)
+    if job.state != JobState.succeeded:
+        raise Conflict(
+            f"job {job_id} has not succeeded (state {job.state.value}): it has no vehicles yet"
+        )
+    q = select(Track).where(Track.job_id == job_id)
+    if scanline is not None:
+        q = q.where(Track.scanline_name == scanline)
+    rows = db.execute(q.order_by(Track.t_start, Track.id)).scalars()
+    return [
+        {
+            "track_id": str(t.id),
+            "scanline_id": t.scanline_name,
+            "movement": t.movement,
+            "first_time_s": t.t_start,
+            "last_time_s": t.t_end,
+            "entry_time_s": t.entry_time_s,
+            "exit_time_s": t.exit_time_s,
+            "travel_time_s": t.travel_time_s,
+            "progress_px": t.progress_px,
+            "measured_frac": t.measured_frac,
+            "distance_m": t.distance_m,
+            "mean_speed_mps": t.mean_speed_mps,
+            "max_speed_mps": t.max_speed_mps,
+        }
+        for t in rows
+    ]
+
+
+def _cell(x: Any) -> str:
+    if x is None:
+        return ""
+    if isinstance(x, float):
+        return f"{x:.9g}" if math.isfinite(x) else ""
+    if isinstance(x, str) and any(c in x for c in ',"\n'):
+        return '"' + x.replace('"', '""') + '"'
+    return str(x)
+
+
+def vehicles_csv(rows: list[dict[str, Any]]) -> str:
+    """Rows of :func:`job_vehicles` as CSV text (header :data:`COLUMNS`)."""
+    out = [",".join(COLUMNS)]
+    out += [",".join(_cell(r[k]) for k in COLUMNS) for r in rows]
+    return "\n".join(out) + "\n"
