@@ -15,8 +15,7 @@ from sqlalchemy import func, select
 from sqlalchemy.orm import Session
 
 from simt_api import counting
-from simt_api.errors import Conflict
-from simt_api.models import Job, JobState, Track
+from simt_api.models import Job, Track
 from simt_api.services import jobs as jobs_service
 
 
@@ -44,11 +43,7 @@ def job_counts(db: Session, job_id: uuid.UUID, bin_s: float) -> dict[str, Any]:
     Conflict
         The job has not succeeded (its tracks are not final).
     """
-    job = jobs_service.get(db, job_id)
-    if job.state != JobState.succeeded:
-        raise Conflict(
-            f"job {job_id} has not succeeded (state {job.state.value}): it has no counts yet"
-        )
+    job = jobs_service.get_succeeded(db, job_id, "counts")
     summary = job.summary or {}
     fps = float(summary.get("fps") or 0.0)
     duration = float(summary.get("frames") or 0) / fps if fps > 0 else 0.0

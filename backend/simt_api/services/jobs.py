@@ -68,6 +68,24 @@ def get(db: Session, job_id: uuid.UUID) -> Job:
     return job
 
 
+def get_succeeded(db: Session, job_id: uuid.UUID, what: str) -> Job:
+    """The job, when it has succeeded (its tracks are final).
+
+    Raises
+    ------
+    NotFound
+        No such job.
+    Conflict
+        The job has not succeeded: it has no ``what`` yet.
+    """
+    job = get(db, job_id)
+    if job.state != JobState.succeeded:
+        raise Conflict(
+            f"job {job_id} has not succeeded (state {job.state.value}): it has no {what} yet"
+        )
+    return job
+
+
 def list_jobs(
     db: Session,
     *,

@@ -14,8 +14,7 @@ from typing import Any
 from sqlalchemy import select
 from sqlalchemy.orm import Session
 
-from simt_api.errors import Conflict
-from simt_api.models import JobState, Track
+from simt_api.models import Track
 from simt_api.services import jobs as jobs_service
 
 #: the columns of ``vehicles.csv``; the world ones are filled only for georeferenced jobs
@@ -29,20 +28,9 @@ COLUMNS = (
 def job_vehicles(
     db: Session, job_id: uuid.UUID, scanline: str | None = None
 ) -> list[dict[str, Any]]:
-    """The job's vehicles, ordered by first time (then id), as :data:`COLUMNS` dicts.
-
-    Raises
-    ------
-    NotFound
-        No such job.
-    Conflict
-        The job has not succeeded (its tracks are not final).
-    """
-    job = jobs_service.get(db, job_id)
-    if job.state != JobState.succeeded:
-        raise Conflict(
-            f"job {job_id} has not succeeded (state {job.state.value}): it has no vehicles yet"
-        )
+    """The job's vehicles, ordered by first time (then id), as :data:`COLUMNS` dicts
+    (``NotFound`` / ``Conflict`` as :func:`simt_api.services.jobs.get_succeeded`)."""
+    jobs_service.get_succeeded(db, job_id, "vehicles")
     q = select(Track).where(Track.job_id == job_id)
     if scanline is not None:
         q = q.where(Track.scanline_name == scanline)

@@ -47,6 +47,28 @@ function getCursor({isDragging, isHovering}: {isDragging: boolean; isHovering: b
   return isDragging ? 'grabbing' : isHovering ? 'pointer' : 'grab';
 }
 
+/** The job's downloads in the info card (the API's CSV endpoints). */
+const DOWNLOADS = [
+  {
+    path: 'tracks.csv',
+    label: 'Download CSV',
+    title: 'Trajectories: one row per vehicle per frame',
+    testId: 'download-csv',
+  },
+  {
+    path: 'counts.csv',
+    label: 'Counts CSV',
+    title: 'Vehicles per scanline and 15-minute interval',
+    testId: 'download-counts',
+  },
+  {
+    path: 'vehicles.csv',
+    label: 'Vehicles CSV',
+    title: 'One row per vehicle: entry and exit times, travel time, speeds',
+    testId: 'download-vehicles',
+  },
+] as const;
+
 /** Trail length of the replay: about 8% of the time span, 3–15 s. */
 export function trailLengthFor(t0: number, t1: number): number {
   return Math.min(15, Math.max(3, (t1 - t0) * 0.08));
@@ -281,32 +303,18 @@ export function TrackMap({set, job}: TrackMapProps) {
               {k} {v}
             </span>
           ))}
-          <a
-            className="mapinfo__download"
-            href={`/api/v1/tracks.csv?job=${encodeURIComponent(jobId)}`}
-            download
-            data-testid="download-csv"
-          >
-            Download CSV
-          </a>
-          <a
-            className="mapinfo__download"
-            href={`/api/v1/counts.csv?job=${encodeURIComponent(jobId)}`}
-            download
-            title="Vehicles per scanline and 15-minute interval"
-            data-testid="download-counts"
-          >
-            Counts CSV
-          </a>
-          <a
-            className="mapinfo__download"
-            href={`/api/v1/vehicles.csv?job=${encodeURIComponent(jobId)}`}
-            download
-            title="One row per vehicle: entry and exit times, travel time, speeds"
-            data-testid="download-vehicles"
-          >
-            Vehicles CSV
-          </a>
+          {DOWNLOADS.map((d) => (
+            <a
+              key={d.testId}
+              className="mapinfo__download"
+              href={`/api/v1/${d.path}?job=${encodeURIComponent(jobId)}`}
+              download
+              title={d.title}
+              data-testid={d.testId}
+            >
+              {d.label}
+            </a>
+          ))}
         </div>
         {warnings.length ? (
           <button
