@@ -361,6 +361,14 @@ def test_vehicles_are_the_clis_vehicle_table(api_client, finished_job, demo_scen
     full = [r for r in rows if r["travel_time_s"] is not None]
     assert full and all(abs(r["exit_time_s"] - r["entry_time_s"] - r["travel_time_s"]) < 1e-6 for r in full)
     assert all(r["distance_m"] is not None and r["max_speed_mps"] >= r["mean_speed_mps"] for r in full)
+    # the map's GeoJSON carries each track's entry, exit and travel time
+    fc = api_client.get(f"/api/v1/tracks?job={job['id']}").json()
+    by_id = {r["track_id"]: r for r in rows}
+    for f in fc["features"]:
+        p = f["properties"]
+        v = by_id[p["track_id"]]
+        assert (p["entry_time_s"], p["exit_time_s"], p["travel_time_s"]) == (
+            v["entry_time_s"], v["exit_time_s"], v["travel_time_s"])  # fmt: skip
     # one scanline; the CSV has the same rows
     sid = rows[0]["scanline_id"]
     one = api_client.get(f"/api/v1/vehicles?job={job['id']}&scanline={sid}").json()

@@ -169,7 +169,8 @@ def parse_bbox(bbox: str | None) -> tuple[float, float, float, float] | None:
 
 _TRACKS_SQL = """
 SELECT t.id, t.job_id, t.scanline_name, t.movement, t.t_start, t.t_end, t.n_points,
-       t.mean_speed_mps, t.geom IS NOT NULL AS geo,
+       t.mean_speed_mps, t.entry_time_s, t.exit_time_s, t.travel_time_s,
+       t.geom IS NOT NULL AS geo,
        array_agg(p.t ORDER BY p.frame) AS times,
        array_agg(p.speed_mps ORDER BY p.frame) AS speeds,
        array_agg(p.measured ORDER BY p.frame) AS measured,
@@ -238,6 +239,11 @@ def tracks_geojson(
                     "t_end": r["t_end"],
                     "n_points": r["n_points"],
                     "mean_speed_mps": r["mean_speed_mps"],
+                    # when the front reached the scanline's first / last point (None: not in
+                    # the clip, lost, or stored before migration 0003)
+                    "entry_time_s": r["entry_time_s"],
+                    "exit_time_s": r["exit_time_s"],
+                    "travel_time_s": r["travel_time_s"],
                     "times": times,
                     "speeds": speeds,
                     # per vertex: the front was measured on the STmap (False: bridged through

@@ -53,6 +53,11 @@ export interface TrackProperties {
   t_end: number;
   n_points: number;
   mean_speed_mps: number | null;
+  /** when the front reached the scanline's first / last point, and the time between (null: not
+   * inside the clip, lost, or a job stored before migration 0003) */
+  entry_time_s?: number | null;
+  exit_time_s?: number | null;
+  travel_time_s?: number | null;
   /** seconds, one per vertex */
   times: number[];
   /** m/s, one per vertex (may be empty or contain nulls when not georeferenced) */

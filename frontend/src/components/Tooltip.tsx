@@ -65,6 +65,12 @@ export function Tooltip({row, x, y, bounds, unit, speedNow, measuredNow}: Toolti
             </dd>
           </>
         ) : null}
+        {row.travelTime !== null ? (
+          <>
+            <dt>Travel time</dt>
+            <dd data-testid="tooltip-travel">{formatSeconds(row.travelTime)}</dd>
+          </>
+        ) : null}
         <dt>Time</dt>
         <dd>
           {formatSeconds(row.tStart)} – {formatSeconds(row.tEnd)}

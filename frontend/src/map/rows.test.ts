@@ -154,6 +154,17 @@ describe('derived speed smoothing', () => {
   });
 });
 
+describe('vehicle summary', () => {
+  it('carries the travel time between the scanline ends when the API has it', () => {
+    const fc: TrackCollection = structuredClone(GEO_TRACKS);
+    fc.features[0]!.properties.travel_time_s = 3.25;
+    fc.features[1]!.properties.travel_time_s = null;
+    const [a, b] = collectionToTrackSet(fc).rows;
+    expect(a?.travelTime).toBe(3.25);
+    expect(b?.travelTime).toBeNull();
+  });
+});
+
 describe('measured and inferred vertices', () => {
   it('reads the per-vertex flags, their share and the flag at a time', () => {
     const fc: TrackCollection = structuredClone(GEO_TRACKS);

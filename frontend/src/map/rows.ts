@@ -40,6 +40,8 @@ export interface TrackRow {
   measuredFrac: number | null;
   /** mean speed in display units */
   meanSpeed: number | null;
+  /** seconds from the scanline's first to its last point (null: not both inside the clip) */
+  travelTime: number | null;
   tStart: number;
   tEnd: number;
   nPoints: number;
@@ -272,6 +274,7 @@ function featureToRow(
     measured,
     measuredFrac,
     meanSpeed,
+    travelTime: isFiniteNumber(p.travel_time_s) ? p.travel_time_s : null,
     tStart: times[0] as number,
     tEnd: times[times.length - 1] as number,
     nPoints: isFiniteNumber(p.n_points) ? p.n_points : fullPath.length,
