@@ -503,6 +503,7 @@ class ScanlineEngine:
             )  # fmt: skip
         if p.dedup_enabled and len(self._lanes) > 1:
             diag = self._diagonal()
+            lane_pix = {ln.sl.id: ln.pix for ln in self._lanes}
             out = deduplicate(
                 out,
                 {ln.sl.id: np.asarray(ln.sl.points, dtype=np.float64) for ln in self._lanes},
@@ -515,13 +516,13 @@ class ScanlineEngine:
                 if self.camera is None
                 else _body_test(
                     self.camera,
-                    {ln.sl.id: ln.pix for ln in self._lanes},
+                    lane_pix,
                     BodyBox(p.dedup_body_length_m, p.dedup_body_width_m, p.dedup_body_height_m),
                 ),
                 loose_along_px=p.dedup_loose_along_frac * diag
                 if p.dedup_loose_along_frac > 0
                 else None,
-                farther=_farther_test(self.camera, {ln.sl.id: ln.pix for ln in self._lanes})
+                farther=_farther_test(self.camera, lane_pix)
                 if self.camera is not None and p.dedup_loose_along_frac > 0
                 else None,
                 extent=_extent_test({ln.sl.id: ln.ground_m for ln in self._lanes}),
@@ -1336,69 +1337,74 @@ def deduplicate(
     f1 = np.array([int(t.frames[-1]) for t in tracks])
     order = np.argsort(f0, kind="stable")
     drop = np.zeros(n, dtype=bool)
-    #: seen beyond a track it is locked to in the first pass (an invader or not)
+    #: seen beyond a track it is strictly locked to (an invader or not)
     beyond = np.zeros(n, dtype=bool)
-    # the pairs locked within along_px first: an invader they drop cannot then take a real
-    # vehicle of the lane beyond it with it, in a pair locked only loosely
-    passes = (False, True) if body is not None and loose_along_px is not None else (False,)
-    for loose in passes:
-        for ii, i in enumerate(order):
-            for j in order[ii + 1 :]:
-                if f0[j] > f1[i]:
-                    break
-                ti, tj = tracks[i], tracks[j]
-                if ti.scanline_id == tj.scanline_id or drop[i] or drop[j]:
-                    continue
-                a = max(f0[i], f0[j])
-                b = min(f1[i], f1[j])
-                common = b - a + 1
-                shorter = min(f1[i] - f0[i] + 1, f1[j] - f0[j] + 1)
-                if common < 10 or common < overlap * shorter:
-                    continue
-                si = slice(a - f0[i], b - f0[i] + 1)
-                sj = slice(a - f0[j], b - f0[j] + 1)
-                mi = np.abs(np.gradient(ti.s_px[si])) > 0.3
-                mj = np.abs(np.gradient(tj.s_px[sj])) > 0.3
-                moving = mi | mj
-                if moving.sum() < 10:
-                    continue
-                pi = np.stack([ti.u[si], ti.v[si]], axis=1)[moving]
-                pj = np.stack([tj.u[sj], tj.v[sj]], axis=1)[moving]
-                d = np.hypot(*(pi - pj).T)
-                lat = _polyline_distance(pi, polylines[tj.scanline_id])
-                along = np.sqrt(np.maximum(d * d - lat * lat, 0.0))
-                strict = float(np.mean((lat <= lateral_px) & (along <= along_px))) >= overlap
-                if strict == loose:
-                    continue  # a strict pair in the second pass was decided in the first
-                if loose and (
-                    float(np.mean((lat <= lateral_px) & (along <= loose_along_px))) < overlap
-                    or moving.sum() < LOOSE_MOVING_FRAC * common
-                ):
-                    continue
-                fr = np.arange(a, b + 1, dtype=np.int64)[moving]
-                k = farther(ti, tj, fr) if farther is not None else None
-                if k is not None and not loose:
-                    beyond[(i, j)[k]] = True
-                weak, strong = (i, j) if ti.strength < tj.strength else (j, i)
-                if tracks[weak].strength > ratio * tracks[strong].strength:
-                    continue
-                if loose and beyond[strong]:
-                    continue  # its "vehicle" is itself seen beyond a vehicle of a third lane
-                if loose:
-                    ew = extent(tracks[weak]) if extent is not None else None
-                    es = extent(tracks[strong]) if extent is not None else None
-                    if ew is None or es is None or ew > LOOSE_EXTENT_FRAC * es:
-                        continue  # not a sliver of the other: a vehicle of its own beside it
-                off = pi - pj
-                rigid = float(np.hypot(*off.std(axis=0))) <= rigid_px
-                frac = body(tracks[weak], tracks[strong], fr) if body is not None else None
-                if frac is not None:
-                    # calibrated: the weak front must look through the strong vehicle's body
-                    # (and, locked only loosely, keep a rigid offset from its front too)
-                    if frac >= body_frac and (rigid or not loose):
-                        drop[weak] = True
-                    continue
-                if loose or not rigid:
-                    continue  # not one rigid body: two vehicles side by side
+    second = body is not None and loose_along_px is not None
+    #: pairs locked only within loose_along_px, judged once every strict pair is: an invader
+    #: the strict pairs drop cannot then take a real vehicle of the lane beyond it with it
+    loose_pairs: list[tuple[int, int, I64, F64]] = []
+
+    def judge(i: int, j: int, fr: I64, off: F64, loose: bool) -> None:
+        weak, strong = (i, j) if tracks[i].strength < tracks[j].strength else (j, i)
+        if tracks[weak].strength > ratio * tracks[strong].strength:
+            return
+        if loose:
+            if beyond[strong]:
+                return  # its "vehicle" is itself seen beyond a vehicle of a third lane
+            ew = extent(tracks[weak]) if extent is not None else None
+            es = extent(tracks[strong]) if extent is not None else None
+            if ew is None or es is None or ew > LOOSE_EXTENT_FRAC * es:
+                return  # not a sliver of the other: a vehicle of its own beside it
+        rigid = float(np.hypot(*off.std(axis=0))) <= rigid_px
+        frac = body(tracks[weak], tracks[strong], fr) if body is not None else None
+        if frac is not None:
+            # calibrated: the weak front must look through the strong vehicle's body (and,
+            # locked only loosely, keep a rigid offset from its front too)
+            if frac >= body_frac and (rigid or not loose):
                 drop[weak] = True
+        elif rigid and not loose:  # else not one rigid body: two vehicles side by side
+            drop[weak] = True
+
+    for ii, i in enumerate(order):
+        for j in order[ii + 1 :]:
+            if f0[j] > f1[i]:
+                break
+            ti, tj = tracks[i], tracks[j]
+            if ti.scanline_id == tj.scanline_id or drop[i] or drop[j]:
+                continue
+            a = max(f0[i], f0[j])
+            b = min(f1[i], f1[j])
+            common = b - a + 1
+            shorter = min(f1[i] - f0[i] + 1, f1[j] - f0[j] + 1)
+            if common < 10 or common < overlap * shorter:
+                continue
+            si = slice(a - f0[i], b - f0[i] + 1)
+            sj = slice(a - f0[j], b - f0[j] + 1)
+            mi = np.abs(np.gradient(ti.s_px[si])) > 0.3
+            mj = np.abs(np.gradient(tj.s_px[sj])) > 0.3
+            moving = mi | mj
+            if moving.sum() < 10:
+                continue
+            pi = np.stack([ti.u[si], ti.v[si]], axis=1)[moving]
+            pj = np.stack([tj.u[sj], tj.v[sj]], axis=1)[moving]
+            d = np.hypot(*(pi - pj).T)
+            lat = _polyline_distance(pi, polylines[tj.scanline_id])
+            along = np.sqrt(np.maximum(d * d - lat * lat, 0.0))
+            fr = np.arange(a, b + 1, dtype=np.int64)[moving]
+            if float(np.mean((lat <= lateral_px) & (along <= along_px))) < overlap:
+                if (
+                    second
+                    and float(np.mean((lat <= lateral_px) & (along <= loose_along_px))) >= overlap
+                    and moving.sum() >= LOOSE_MOVING_FRAC * common
+                ):
+                    loose_pairs.append((i, j, fr, pi - pj))
+                continue
+            if second and farther is not None:
+                k = farther(ti, tj, fr)
+                if k is not None:
+                    beyond[(i, j)[k]] = True
+            judge(i, j, fr, pi - pj, loose=False)
+    for i, j, fr, off in loose_pairs:
+        if not (drop[i] or drop[j]):
+            judge(i, j, fr, off, loose=True)
     return [t for k, t in enumerate(tracks) if not drop[k]]

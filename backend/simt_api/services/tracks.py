@@ -298,7 +298,8 @@ CSV_COLUMNS = (
 )  # fmt: skip
 
 
-def _cell(x: Any) -> str:
+def csv_cell(x: Any) -> str:
+    """A CSV cell of an export: empty for None and non-finite numbers, floats to 9 digits."""
     if x is None:
         return ""
     if isinstance(x, float):
@@ -323,7 +324,7 @@ def iter_points_csv(db: Session, job_id: uuid.UUID, *, batch: int = 5000) -> Ite
     )
     out: list[str] = []
     for r in rows:
-        out.append(",".join(_cell(x) for x in r) + "\n")
+        out.append(",".join(csv_cell(x) for x in r) + "\n")
         if len(out) >= batch:
             yield "".join(out)
             out.clear()

@@ -7,7 +7,8 @@ module only reads it back, in the order and columns of ``vehicles.csv``.
 
 from __future__ import annotations
 
-import math
+import csv
+import io
 import uuid
 from typing import Any
 
@@ -16,6 +17,7 @@ from sqlalchemy.orm import Session
 
 from simt_api.models import Track
 from simt_api.services import jobs as jobs_service
+from simt_api.services.tracks import csv_cell
 
 #: the columns of ``vehicles.csv``; the world ones are filled only for georeferenced jobs
 COLUMNS = (
@@ -55,18 +57,11 @@ def job_vehicles(
     ]
 
 
-def _cell(x: Any) -> str:
-    if x is None:
-        return ""
-    if isinstance(x, float):
-        return f"{x:.9g}" if math.isfinite(x) else ""
-    if isinstance(x, str) and any(c in x for c in ',"\n'):
-        return '"' + x.replace('"', '""') + '"'
-    return str(x)
-
-
 def vehicles_csv(rows: list[dict[str, Any]]) -> str:
-    """Rows of :func:`job_vehicles` as CSV text (header :data:`COLUMNS`)."""
-    out = [",".join(COLUMNS)]
-    out += [",".join(_cell(r[k]) for k in COLUMNS) for r in rows]
-    return "\n".join(out) + "\n"
+    """Rows of :func:`job_vehicles` as CSV text (header :data:`COLUMNS`; numbers as in the
+    trajectories export, :func:`simt_api.services.tracks.csv_cell`)."""
+    buf = io.StringIO()
+    wr = csv.writer(buf, lineterminator="\n")
+    wr.writerow(COLUMNS)
+    wr.writerows([csv_cell(r[k]) for k in COLUMNS] for r in rows)
+    return buf.getvalue()
