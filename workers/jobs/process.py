@@ -379,12 +379,14 @@ def _georeference(
     for t in tracks:
         try:
             fm = models.get(t.scanline_id)
-            X = mpp = None
+            X = mpp = path = None
             if fm is not None and fm.valid:
                 X = fm.ground_front(t.s_px)
-                mpp = fm.metres_per_px(t.s_px)  # coarser road: speeds smoothed over longer
+                path = fm.path_distance(t.s_px)
+                mpp = fm.metres_per_px(t.s_px)  # coarser road: noisier samples
             if X is not None and np.isfinite(X).all():
-                w = georef.georeference_points(camera, t.time_s, X, m_per_px=mpp)
+                w = georef.georeference_points(camera, t.time_s, X, m_per_px=mpp, path_m=path,
+                                               measured=t.measured)  # fmt: skip
             else:
                 w = georef.georeference_track(camera, t.time_s, t.u, t.v)
         except SimtError:

@@ -18,7 +18,7 @@ from pyproj.exceptions import CRSError
 from pipeline.calibration.errors import CalibrationError, MissingCRSError
 from pipeline.calibration.model import Calibration
 from pipeline.calibration.surface import Surface
-from pipeline.kinematics import KinematicsParams, resolution_windows, smooth_kinematics
+from pipeline.kinematics import KinematicsParams, path_kinematics, smooth_kinematics
 
 FloatArray = NDArray[np.float64]
 
@@ -189,6 +189,7 @@ def georeference_track(
 def georeference_points(
     calib: Mapping[str, Any] | Calibration, time_s: ArrayLike, xyz: ArrayLike, *,
     params: KinematicsParams | None = None, m_per_px: ArrayLike | None = None,
+    path_m: ArrayLike | None = None, measured: ArrayLike | None = None,
 ) -> dict[str, FloatArray]:
     """World columns and smoothed kinematics of a track already located in the world.
 
@@ -202,8 +203,16 @@ def georeference_points(
         CRS coordinates; NaN rows stay NaN everywhere.
     params : KinematicsParams, optional
     m_per_px : array_like, shape (N,), optional
-        Metres of road one pixel covers at each sample: the smoothing window grows where it
-        is coarse (:func:`pipeline.kinematics.resolution_windows`).
+        Metres of road one pixel of the tracked front covers at each sample (the noise of
+        that sample in :func:`pipeline.kinematics.path_kinematics`).
+    path_m : array_like, shape (N,), optional
+        Distance in metres along the path the points lie on (``FrontModel.path_distance``).
+        When given, speed and acceleration are those of the robust path smoother
+        (:func:`pipeline.kinematics.path_kinematics`); otherwise a Savitzky–Golay fit of the
+        positions.
+    measured : array_like of bool, shape (N,), optional
+        False where the front was inferred (bridged or extrapolated): such samples weigh
+        less in the path smoother.
 
     Returns
     -------
@@ -217,13 +226,22 @@ def georeference_points(
         raise CalibrationError(f"time_s has {t.size} samples but xyz has {X.shape[0]}")
     lon, lat = to_wgs84(cal.crs, X[:, 0], X[:, 1])
     world = {"x": X[:, 0], "y": X[:, 1], "z": X[:, 2], "lon": lon, "lat": lat}
-    windows = None if m_per_px is None else resolution_windows(m_per_px, params)
-    return _with_kinematics(cal, t, world, params, windows)
+    if path_m is None:
+        return _with_kinematics(cal, t, world, params)
+    D = np.asarray(path_m, dtype=float).ravel().copy()
+    D[~np.all(np.isfinite(X), axis=1)] = np.nan
+    try:
+        kin = path_kinematics(t, D, m_per_px, measured, params)
+    except ValueError as exc:
+        raise CalibrationError(f"cannot derive kinematics: {exc}") from exc
+    world["speed_mps"] = kin["speed_mps"]
+    world["accel_mps2"] = kin["accel_mps2"]
+    return {k: np.asarray(world[k], dtype=float) for k in WORLD_KEYS}
 
 
 def _with_kinematics(
     cal: Calibration, t: FloatArray, world: dict[str, FloatArray],
-    params: KinematicsParams | None, windows: FloatArray | None = None,
+    params: KinematicsParams | None,
 ) -> dict[str, FloatArray]:
     scale = metres_per_unit(cal.crs)
     pos_m = np.column_stack([world["x"], world["y"], world["z"]]) * scale
@@ -232,7 +250,7 @@ def _with_kinematics(
     if np.any(finite):
         pos_m = pos_m - pos_m[np.flatnonzero(finite)[0]]
     try:
-        kin = smooth_kinematics(t, pos_m, params, windows)
+        kin = smooth_kinematics(t, pos_m, params)
     except ValueError as exc:
         raise CalibrationError(f"cannot derive kinematics: {exc}") from exc
     world["speed_mps"] = kin["speed_mps"]

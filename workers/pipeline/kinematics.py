@@ -1,10 +1,20 @@
 """Smoothed speed and acceleration from world positions.
 
-Positions are smoothed and differentiated with a Savitzky–Golay filter (a local
-least-squares polynomial over a time window). Uniformly sampled tracks use
-:func:`scipy.signal.savgol_filter`; irregular time stamps (dropped frames) use the
-same local polynomial fit evaluated at each sample's own time. Results are capped to
-physically plausible values for road vehicles.
+Two smoothers:
+
+* :func:`smooth_kinematics`, for free positions (a pixel's ray on the ground): a
+  Savitzky–Golay filter (a local least-squares polynomial over a time window). Uniformly
+  sampled tracks use :func:`scipy.signal.savgol_filter`; irregular time stamps (dropped
+  frames) use the same local polynomial fit evaluated at each sample's own time.
+* :func:`path_kinematics`, for a vehicle held to a known path (a scanline's ground path): a
+  robust smoothing spline of the distance driven. It minimises the weighted squared
+  residuals plus ``∫ jerk² dt / q``: the most probable track of a constant-acceleration
+  Kalman smoother driven by white jerk of spectral density ``q``. Each sample's noise in
+  metres comes from the road one pixel covers there, and Huber weights (iteratively
+  reweighted) let a front that stalls for a moment and then catches up, or leaps onto
+  clutter, bend the curve less than it would bend a least-squares fit.
+
+Results are capped to physically plausible values for road vehicles.
 """
 
 from __future__ import annotations
@@ -13,6 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+from scipy.linalg import solveh_banded
 from scipy.signal import savgol_filter
 
 FloatArray = NDArray[np.float64]
@@ -20,59 +31,45 @@ FloatArray = NDArray[np.float64]
 
 @dataclass(frozen=True)
 class KinematicsParams:
-    """Smoothing window and physical caps.
+    """Smoothing settings and physical caps.
 
     Attributes
     ----------
     window_s : float
-        Savitzky–Golay window length in seconds.
+        Savitzky–Golay window length in seconds (:func:`smooth_kinematics`).
     polyorder : int
         Polynomial order of the local fit (2 keeps acceleration).
     max_speed_mps : float
         Speeds are clipped to ``[0, max_speed_mps]`` (70 m/s = 252 km/h).
     max_accel_mps2 : float
         Tangential accelerations are clipped to ``±max_accel_mps2``.
-    resolution_m : float
-        Where one pixel covers more ground than this, the window grows in proportion (see
-        :func:`resolution_windows`): a fixed pixel error there is a larger error in metres,
-        and a longer window keeps its share of the distance driven the same.
-    max_window_s : float
-        Longest window the resolution may ask for.
+    noise_px : float
+        :func:`path_kinematics`: a measured sample's noise in pixels of the tracked front;
+        times the road one pixel covers there, it is the sample's noise in metres.
+    min_noise_m : float
+        Floor of a sample's noise in metres (the road under a near pixel is a few mm).
+    jerk_psd : float
+        Spectral density ``q`` (m²/s⁵) of the white jerk the path smoother expects: larger
+        follows the samples more closely, smaller is smoother.
+    huber_k : float
+        Residuals beyond ``huber_k`` noises get the weight ``huber_k / |r|`` (Huber).
+    inferred_weight : float
+        Weight of a sample whose front was not measured (bridged or extrapolated), against
+        a measured one.
+    iterations : int
+        Rounds of the reweighted fit.
     """
 
     window_s: float = 1.0
     polyorder: int = 2
     max_speed_mps: float = 70.0
     max_accel_mps2: float = 10.0
-    resolution_m: float = 0.12
-    max_window_s: float = 4.0
-
-
-#: the windows a sample may get, as multiples of ``window_s``
-WINDOW_STEPS = (1.0, 1.5, 2.0, 3.0, 4.0)
-
-
-def resolution_windows(m_per_px: ArrayLike, params: KinematicsParams | None = None) -> FloatArray:
-    """Per-sample smoothing windows (seconds) from the ground length one pixel covers.
-
-    ``window_s × m_per_px / resolution_m``, at least ``window_s`` and at most
-    ``max_window_s``, rounded up to the next of :data:`WINDOW_STEPS`. Unknown resolutions
-    (NaN) get ``window_s``.
-
-    Parameters
-    ----------
-    m_per_px : array_like, shape (N,)
-        Metres of road per pixel along the track at each sample.
-    params : KinematicsParams, optional
-    """
-    p = params or KinematicsParams()
-    r = np.asarray(m_per_px, dtype=float).ravel()
-    want = p.window_s * np.where(np.isfinite(r), r, 0.0) / p.resolution_m
-    steps = np.array([p.window_s * k for k in WINDOW_STEPS if p.window_s * k <= p.max_window_s])
-    if steps.size == 0:
-        steps = np.array([p.window_s])
-    i = np.searchsorted(steps, want - 1e-9, side="left").clip(0, steps.size - 1)
-    return np.asarray(steps[i], dtype=float)
+    noise_px: float = 0.5
+    min_noise_m: float = 0.01
+    jerk_psd: float = 0.03
+    huber_k: float = 1.0
+    inferred_weight: float = 0.05
+    iterations: int = 5
 
 
 def _odd_window(n_window: int, n: int, polyorder: int) -> tuple[int, int]:
@@ -129,7 +126,7 @@ def smooth_kinematics(
     params : KinematicsParams, optional
         Window and caps.
     window_s : array_like, shape (N,), optional
-        A window per sample (seconds; e.g. :func:`resolution_windows`) instead of
+        A window per sample (seconds) instead of
         ``params.window_s``. Each sample takes the fit of its own window.
 
     Returns
@@ -214,4 +211,112 @@ def _fit(
     return pos, vel, acc
 
 
-__all__ = ["WINDOW_STEPS", "KinematicsParams", "resolution_windows", "smooth_kinematics"]
+def _jerk_band(t: FloatArray) -> FloatArray:
+    """The jerk penalty ``Σ_j h_j · f‴_j²`` as a banded matrix (upper form, 3 bands).
+
+    ``f‴_j`` is the third divided difference (times 3!) over samples ``j..j+3`` and ``h_j``
+    their mean spacing, so dropped frames are handled; with a uniform step ``dt`` the
+    penalty is ``Σ (Δ³z)² / dt⁵``.
+    """
+    n = t.size
+    m = n - 3
+    j = np.arange(m)
+    coef = np.empty((m, 4))
+    for k in range(4):
+        prod = np.ones(m)
+        for i in range(4):
+            if i != k:
+                prod *= t[j + k] - t[j + i]
+        coef[:, k] = 6.0 / prod
+    w = coef * np.sqrt((t[3:] - t[:-3]) / 3.0)[:, None]
+    band = np.zeros((4, n))
+    # (MᵀM)[a, a + d] = Σ_j w[j, a − j] · w[j, a + d − j], stored at band[3 − d, a + d]
+    for d in range(4):
+        for k in range(4 - d):
+            np.add.at(band[3 - d], j + k + d, w[:, k] * w[:, k + d])
+    return band
+
+
+def path_kinematics(
+    time_s: ArrayLike,
+    distance_m: ArrayLike,
+    m_per_px: ArrayLike | None = None,
+    measured: ArrayLike | None = None,
+    params: KinematicsParams | None = None,
+) -> dict[str, FloatArray]:
+    """Speed and acceleration of a vehicle along a known path, from its distance driven.
+
+    A robust smoothing spline (see the module's notes): weighted least squares plus the jerk
+    penalty, reweighted with Huber weights ``params.iterations`` times. A sample's noise is
+    ``noise_px × m_per_px`` metres (at least ``min_noise_m``), so far samples, where a pixel
+    covers more road, count less; samples not ``measured`` get ``inferred_weight``.
+
+    Parameters
+    ----------
+    time_s : array_like, shape (N,)
+        Sample times in seconds (strictly increasing after NaN removal).
+    distance_m : array_like, shape (N,)
+        Distance along the path in metres (any origin). NaN rows are ignored and reported
+        as NaN.
+    m_per_px : array_like, shape (N,), optional
+        Metres of road one pixel of the tracked front covers at each sample; without it
+        every sample's noise is ``min_noise_m``.
+    measured : array_like of bool, shape (N,), optional
+        False where the front was inferred; all measured when omitted.
+    params : KinematicsParams, optional
+
+    Returns
+    -------
+    dict
+        ``distance_m`` (smoothed), ``speed_mps`` (≥ 0) and ``accel_mps2`` (signed), each
+        shape (N,).
+
+    Raises
+    ------
+    ValueError
+        When shapes disagree or valid times are not increasing.
+    """
+    p = params or KinematicsParams()
+    t = np.asarray(time_s, dtype=float).ravel()
+    D = np.asarray(distance_m, dtype=float).ravel()
+    n = t.size
+    mpp = np.full(n, np.nan) if m_per_px is None else np.asarray(m_per_px, dtype=float).ravel()
+    meas = np.ones(n, bool) if measured is None else np.asarray(measured, dtype=bool).ravel()
+    if D.size != n or mpp.size != n or meas.size != n:
+        raise ValueError(
+            f"time_s has {n} samples but distance_m, m_per_px, measured have "
+            f"{D.size}, {mpp.size}, {meas.size}"
+        )
+    out = {k: np.full(n, np.nan) for k in ("distance_m", "speed_mps", "accel_mps2")}
+    idx = np.flatnonzero(np.isfinite(t) & np.isfinite(D))
+    if idx.size == 0:
+        return out
+    tv, Dv = t[idx], D[idx]
+    if np.any(np.diff(tv) <= 0):
+        raise ValueError("time_s must be strictly increasing")
+    if idx.size < 5:  # too short for the spline: plain differences
+        z = Dv.copy()
+        v = np.gradient(Dv, tv) if idx.size > 1 else np.zeros(1)
+        a = np.gradient(v, tv) if idx.size > 2 else np.zeros_like(v)
+    else:
+        sig = np.maximum(np.where(np.isfinite(mpp[idx]), mpp[idx] * p.noise_px, 0.0),
+                         p.min_noise_m)  # fmt: skip
+        w0 = np.where(meas[idx], 1.0, p.inferred_weight) / sig**2
+        band = _jerk_band(tv) / p.jerk_psd
+        w = w0
+        z = Dv
+        for _ in range(max(1, p.iterations)):
+            ab = band.copy()
+            ab[3] += w
+            z = solveh_banded(ab, w * Dv, check_finite=False)
+            r = np.abs(Dv - z) / sig
+            w = w0 * np.minimum(1.0, p.huber_k / np.maximum(r, 1e-12))
+        v = np.gradient(z, tv)
+        a = np.gradient(v, tv)
+    out["distance_m"][idx] = z
+    out["speed_mps"][idx] = np.clip(v, 0.0, p.max_speed_mps)
+    out["accel_mps2"][idx] = np.clip(a, -p.max_accel_mps2, p.max_accel_mps2)
+    return out
+
+
+__all__ = ["KinematicsParams", "path_kinematics", "smooth_kinematics"]

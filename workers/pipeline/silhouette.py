@@ -230,6 +230,19 @@ class FrontModel:
         out[~np.isfinite(s)] = np.nan
         return out
 
+    def path_distance(self, s_px: npt.ArrayLike) -> F64:
+        """Distance in metres along the ground path of the ground front for ``s_px``.
+
+        Zero at the scanline's first point (negative before it); the same clamping and NaN
+        rules as :meth:`ground_front`. Its time derivative is the vehicle's speed.
+        """
+        s = np.asarray(s_px, dtype=np.float64).ravel()
+        if not self.valid:
+            return np.full(s.size, np.nan)
+        out = np.interp(s, self.s_lead, self.d) / self.units_per_m
+        out[~np.isfinite(s)] = np.nan
+        return np.asarray(out, dtype=np.float64)
+
     def metres_per_px(self, s_px: npt.ArrayLike) -> F64:
         """Metres of road the ground front moves per pixel of leading edge, at ``s_px``.
 

@@ -96,6 +96,13 @@ def test_speeds_of_a_receding_car_lose_the_parallax_bias() -> None:
     assert np.all(np.abs(w["speed_mps"][mid] / 12.0 - 1.0) < 0.02)
     assert np.median(naive["speed_mps"][mid]) / 12.0 > 1.08
     assert np.all(np.isfinite(w["lon"])) and np.all(np.isfinite(w["lat"]))
+    # the route simt process takes: the distance along the ground path, robustly smoothed
+    path = fm.path_distance(leads)
+    np.testing.assert_allclose(path, fm.ground_front(leads)[:, 1] - cam.origin[1], atol=1e-6)
+    wp = georeference_points(cam, tt, fm.ground_front(leads), path_m=path,
+                             m_per_px=fm.metres_per_px(leads))
+    assert np.all(np.abs(wp["speed_mps"][mid] / 12.0 - 1.0) < 0.02)
+    assert np.array_equal(wp["x"], w["x"], equal_nan=True)
 
 
 def test_scanline_above_the_horizon_gives_no_model() -> None:
@@ -164,28 +171,3 @@ def test_metres_per_pixel_grow_with_distance() -> None:
     X = fm.ground_front(np.r_[s - 1.0, s + 1.0])
     step = np.linalg.norm(X[s.size:, :2] - X[: s.size, :2], axis=1) / 2.0
     assert mpp == pytest.approx(step, rel=1e-6)
-
-
-def test_coarse_road_gets_a_longer_smoothing_window() -> None:
-    """A track's far samples (a pixel covers more road) are smoothed over longer."""
-    from pipeline.kinematics import KinematicsParams, resolution_windows, smooth_kinematics
-
-    p = KinematicsParams()
-    w = resolution_windows([0.02, 0.12, 0.13, 0.25, 0.5, 5.0, np.nan], p)
-    assert w.tolist() == [1.0, 1.0, 1.5, 3.0, 4.0, 4.0, 1.0]
-    # a car at 10 m/s seen through pixels of 0.4 m: ±0.5 px of rounding is ±0.2 m
-    rng = np.random.default_rng(5)
-    t = np.arange(300) / 30.0
-    x = 10.0 * t + rng.uniform(-0.2, 0.2, t.size)
-    X = np.column_stack([x, np.zeros_like(x)])
-    fixed = smooth_kinematics(t, X, p)["speed_mps"]
-    adaptive = smooth_kinematics(t, X, p, resolution_windows(np.full(t.size, 0.4), p))
-    inner = slice(60, 240)
-    err_fixed = np.abs(fixed[inner] - 10.0).mean()
-    err_adaptive = np.abs(adaptive["speed_mps"][inner] - 10.0).mean()
-    assert err_adaptive < 0.5 * err_fixed
-    # with the base window everywhere it is the plain smoother, sample for sample
-    same = smooth_kinematics(t, X, p, np.full(t.size, p.window_s))["speed_mps"]
-    assert np.array_equal(same, fixed)
-    with pytest.raises(ValueError, match="window_s has"):
-        smooth_kinematics(t, X, p, np.ones(5))
