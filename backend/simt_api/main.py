@@ -10,7 +10,7 @@ from fastapi.staticfiles import StaticFiles
 
 from simt_api.config import Settings, get_settings
 from simt_api.errors import add_exception_handlers
-from simt_api.routers import counts, health, jobs, sites, tracks, vehicles, videos
+from simt_api.routers import counts, health, heatmap, jobs, sites, tracks, vehicles, videos
 
 API_PREFIX = "/api/v1"
 
@@ -29,7 +29,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     )
     add_exception_handlers(app)
     api = APIRouter(prefix=API_PREFIX)
-    for module in (health, sites, videos, jobs, tracks, counts, vehicles):
+    for module in (health, sites, videos, jobs, tracks, counts, vehicles, heatmap):
         api.include_router(module.router)
     api.include_router(videos.streams_router)
     app.include_router(api)

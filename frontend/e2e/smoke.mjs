@@ -46,6 +46,29 @@ const ARGS = [
 
 const RAMP = JSON.parse(readFileSync(join(here, '../src/map/speed-ramp.json'), 'utf8')).stops;
 
+/** Pixels of the map area (outside the overlays) that differ between two screenshots. */
+export function changedPixels(a, b, box, exclude = []) {
+  let n = 0;
+  const x0 = Math.max(0, Math.floor(box.x));
+  const y0 = Math.max(0, Math.floor(box.y));
+  const x1 = Math.min(a.width, b.width, Math.ceil(box.x + box.width));
+  const y1 = Math.min(a.height, b.height, Math.ceil(box.y + box.height));
+  for (let y = y0; y < y1; y++) {
+    for (let x = x0; x < x1; x++) {
+      if (exclude.some((r) => x >= r.x && x < r.x + r.width && y >= r.y && y < r.y + r.height))
+        continue;
+      const i = (y * a.width + x) * 4;
+      const j = (y * b.width + x) * 4;
+      const d =
+        Math.abs(a.data[i] - b.data[j]) +
+        Math.abs(a.data[i + 1] - b.data[j + 1]) +
+        Math.abs(a.data[i + 2] - b.data[j + 2]);
+      if (d > 30) n++;
+    }
+  }
+  return n;
+}
+
 /** 64 colours sampled along the ramp (same interpolation as src/map/colors.ts). */
 export function rampSamples(stops = RAMP, n = 64) {
   const out = [];
@@ -211,6 +234,54 @@ async function main() {
     const inferredLegend = await page.locator('[data-testid="legend-inferred"]').count();
     const png = PNG.sync.read(buffer);
     const {count, area} = countRampPixels(png, box, exclude);
+    // the speed and traffic heatmaps: the map reports the cells it drew (data-heat), the legend
+    // its ramp, and the screenshot changes under the dimmed tracks
+    const heat = {};
+    for (const metric of ['speed', 'traffic']) {
+      const button = page.locator(`[data-testid="view-${metric}"]`);
+      if (!(await button.count()) || (await button.isDisabled())) {
+        heat[metric] = {disabled: true};
+        continue;
+      }
+      await button.click();
+      const drawn = await page
+        .waitForFunction(
+          (m) => {
+            const el = document.querySelector('[data-testid="map"]');
+            const v = el?.getAttribute('data-heat') ?? '';
+            return v.startsWith(`${m}:`) ? Number(v.split(':')[1]) : false;
+          },
+          metric,
+          {timeout: 30000},
+        )
+        .then((h) => h.jsonValue())
+        .catch(() => 0);
+      await page.evaluate(
+        () => new Promise((r) => requestAnimationFrame(() => requestAnimationFrame(r))),
+      );
+      const legend = await page
+        .locator(`[data-testid="heat-legend"][data-metric="${metric}"]`)
+        .count();
+      const shot = PNG.sync.read(
+        await page.screenshot({path: SHOT.replace(/(\.png)?$/, `-${metric}.png`)}),
+      );
+      // the overlays as they are now (the legend grew a heatmap ramp), and as they were
+      const now = await page.$$eval('[data-testid="map"] [data-overlay]', (els) =>
+        els.map((e) => {
+          const r = e.getBoundingClientRect();
+          return {x: r.x - 2, y: r.y - 2, width: r.width + 4, height: r.height + 4};
+        }),
+      );
+      heat[metric] = {
+        cells: drawn,
+        legend,
+        changedPixels: changedPixels(png, shot, box, [...exclude, ...now]),
+      };
+    }
+    await page
+      .locator('[data-testid="view-tracks"]')
+      .click()
+      .catch(() => {});
     const out = {
       ...result,
       ok: count >= MIN_PIXELS,
@@ -223,6 +294,7 @@ async function main() {
       countsHeader,
       vehicleRows,
       inferredLegend,
+      heat,
       mapPixels: area,
       elapsedMs: Date.now() - started,
       ...(consoleErrors.length ? {consoleErrors} : {}),

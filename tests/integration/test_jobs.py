@@ -385,3 +385,104 @@ def test_vehicles_of_an_unfinished_or_unknown_job(api_client):
 
     assert api_client.get(f"/api/v1/vehicles?job={uuid.uuid4()}").status_code == 404
     assert api_client.get("/api/v1/vehicles?job=nope").status_code == 422
+
+
+def test_heatmap_bins_the_stored_points(api_client, finished_job):
+    """GET /api/v1/heatmap: each cell's vehicles, samples and speeds are those of the job's
+    points that fall in it (recomputed here from the tracks' GeoJSON, full precision)."""
+    import math
+    from collections import defaultdict
+
+    from simt_api.services.heatmap import metres_per_degree
+
+    job, _ = finished_job
+    res = api_client.get(f"/api/v1/heatmap?job={job['id']}&cell=3")
+    assert res.status_code == 200, res.text
+    fc = res.json()
+    assert fc["mode"] == "geo" and fc["cell"] == 3.0 and fc["cell_units"] == "m"
+    assert fc["fps"] == pytest.approx(job["summary"]["fps"])
+    rows = [
+        {"track_id": f["id"], "scanline_id": f["properties"]["scanline_id"], "lon": c[0],
+         "lat": c[1], "speed_mps": v, "time_s": t, "measured": m}
+        for f in api_client.get(f"/api/v1/tracks?job={job['id']}").json()["features"]
+        for c, v, t, m in zip(f["geometry"]["coordinates"], f["properties"]["speeds"],
+                              f["properties"]["times"], f["properties"]["measured"], strict=True)
+    ]  # fmt: skip
+    lon0, lat0 = fc["origin"]  # the smallest lon and lat of the points
+    assert (lon0, lat0) == (min(r["lon"] for r in rows), min(r["lat"] for r in rows))
+    mx, my = metres_per_degree(lat0)
+    cells: dict[tuple[int, int], list[tuple[str, float]]] = defaultdict(list)
+    for r in rows:
+        i = math.floor((r["lon"] - lon0) * mx / 3.0)
+        j = math.floor((r["lat"] - lat0) * my / 3.0)
+        cells[(i, j)].append((r["track_id"], r["speed_mps"]))
+    got = {(f["properties"]["i"], f["properties"]["j"]): f for f in fc["features"]}
+    assert sum(f["properties"]["samples"] for f in got.values()) == len(rows)
+    # the same cells, up to a point within floating-point rounding of a cell's edge
+    assert abs(len(got) - len(cells)) <= 0.02 * len(cells)
+    same = [k for k in cells if k in got and got[k]["properties"]["samples"] == len(cells[k])]
+    assert len(same) >= 0.97 * len(cells)
+    for k in same:
+        p, pts = got[k]["properties"], cells[k]
+        assert p["vehicles"] == len({t for t, _ in pts})
+        assert p["mean_speed_mps"] == pytest.approx(sum(s for _, s in pts) / len(pts), abs=1e-3)
+        speeds = sorted(s for _, s in pts)
+        # PostgreSQL's percentile_cont: linear between the closest ranks
+        pos = 0.85 * (len(speeds) - 1)
+        lo = math.floor(pos)
+        p85 = speeds[lo] + (speeds[min(lo + 1, len(speeds) - 1)] - speeds[lo]) * (pos - lo)
+        assert p["p85_speed_mps"] == pytest.approx(p85, abs=1e-3)
+        assert p["dwell_s"] == pytest.approx(len(pts) / fc["fps"])
+        # the polygon is the cell: 3 m on a side on the ground
+        ring = got[k]["geometry"]["coordinates"][0]
+        assert len(ring) == 5 and ring[0] == ring[-1]
+        assert (ring[1][0] - ring[0][0]) * mx == pytest.approx(3.0, rel=1e-6)
+        assert (ring[2][1] - ring[1][1]) * my == pytest.approx(3.0, rel=1e-6)
+    # the busiest cell holds many vehicles: the lanes show
+    assert max(f["properties"]["vehicles"] for f in fc["features"]) >= 3
+    # filters: one scanline, a time window, measured points only
+    sid = rows[0]["scanline_id"]
+    one = api_client.get(f"/api/v1/heatmap?job={job['id']}&cell=3&scanline={sid}").json()
+    assert sum(f["properties"]["samples"] for f in one["features"]) == sum(
+        r["scanline_id"] == sid for r in rows)  # fmt: skip
+    win = api_client.get(f"/api/v1/heatmap?job={job['id']}&t0=5&t1=10").json()
+    assert sum(f["properties"]["samples"] for f in win["features"]) == sum(
+        5 <= r["time_s"] <= 10 for r in rows)  # fmt: skip
+    meas = api_client.get(f"/api/v1/heatmap?job={job['id']}&measured_only=true").json()
+    assert sum(f["properties"]["samples"] for f in meas["features"]) == sum(
+        r["measured"] is True for r in rows)  # fmt: skip
+    # bad input: a clear 4xx, nothing else
+    assert api_client.get(f"/api/v1/heatmap?job={job['id']}&cell=0").status_code == 422
+    assert api_client.get(f"/api/v1/heatmap?job={job['id']}&t0=9&t1=1").status_code == 422
+    tiny = api_client.get(f"/api/v1/heatmap?job={job['id']}&cell=0.001")
+    assert tiny.status_code == 422 and "too small" in tiny.json()["detail"]
+    import uuid
+
+    assert api_client.get(f"/api/v1/heatmap?job={uuid.uuid4()}").status_code == 404
+
+
+def test_heatmap_of_a_job_without_calibration_is_in_pixels(api_client, worker, demo_scene):
+    import math
+    from collections import Counter
+
+    out = upload_scene(api_client, demo_scene, site="Pixel site", calibrated=False)
+    job, _ = wait_job(api_client, out["job"]["id"], until=finished)
+    assert job["state"] == "succeeded"
+    fc = api_client.get(f"/api/v1/heatmap?job={job['id']}&cell=10").json()
+    assert fc["mode"] == "pixel" and fc["cell_units"] == "px" and fc["cell"] == 10.0
+    u0, v0 = fc["origin"]
+    local = Counter(
+        (math.floor((u - u0) / 10.0), math.floor((v - v0) / 10.0))
+        for f in api_client.get(f"/api/v1/tracks?job={job['id']}").json()["features"]
+        for u, v in f["properties"]["pixel_path"]
+    )
+    got = {(f["properties"]["i"], f["properties"]["j"]): f for f in fc["features"]}
+    assert {k: f["properties"]["samples"] for k, f in got.items()} == dict(local)
+    for f in fc["features"]:
+        p = f["properties"]
+        assert f["geometry"] is None and p["mean_speed_mps"] is None
+        (a, b), (c, d) = p["pixel_polygon"][0], p["pixel_polygon"][2]
+        assert (c - a, d - b) == (10.0, 10.0)
+        assert a == u0 + 10.0 * p["i"] and b == v0 + 10.0 * p["j"]
+    # the default cell in pixels
+    assert api_client.get(f"/api/v1/heatmap?job={job['id']}").json()["cell"] == 8.0

@@ -87,6 +87,14 @@ def test_portal_draws_trajectories_in_chromium(portal, finished_job, tmp_path):
     assert result["countsHeader"] == "scanline_id,movement,bin_start_s,bin_end_s,vehicles"
     # ... and the Vehicles link the job's vehicle table, one row per track
     assert result["vehicleRows"] == job["track_count"]
+    # the speed and traffic maps draw the API's heatmap cells under the dimmed tracks
+    cells = httpx.get(f"{portal}/api/v1/heatmap", params={"job": job["id"]}, timeout=30).json()
+    assert cells["mode"] == "geo" and cells["features"]
+    for metric in ("speed", "traffic"):
+        heat = result["heat"][metric]
+        assert heat["cells"] == len(cells["features"]), heat
+        assert heat["legend"] == 1, heat
+        assert heat["changedPixels"] > 5000, heat
 
 
 def test_simt_submit_has_a_stream_recorded(portal, demo_scene, tmp_path):

@@ -1,4 +1,4 @@
-import type {Health, Job, Site, TrackCollection} from './types';
+import type {Health, HeatmapCollection, Job, Site, TrackCollection} from './types';
 
 /** Raised for any failed request; `status` is 0 when the API could not be reached at all. */
 export class ApiError extends Error {
@@ -100,6 +100,11 @@ export class ApiClient {
 
   tracks(jobId: string, signal?: AbortSignal): Promise<TrackCollection> {
     return this.get<TrackCollection>('/tracks', {job: jobId}, signal);
+  }
+
+  /** The job's points binned in square cells (default cell: 2 m, or 8 px without geometry). */
+  heatmap(jobId: string, signal?: AbortSignal, cell?: number): Promise<HeatmapCollection> {
+    return this.get<HeatmapCollection>('/heatmap', {job: jobId, cell}, signal);
   }
 }
 

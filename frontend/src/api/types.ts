@@ -93,3 +93,38 @@ export const ACTIVE_STATES: readonly JobState[] = ['queued', 'running'];
 export function isActive(job: Pick<Job, 'state'>): boolean {
   return ACTIVE_STATES.includes(job.state);
 }
+
+/** One cell of `GET /api/v1/heatmap` (the job's track points binned in squares). */
+export interface HeatCellProperties {
+  i: number;
+  j: number;
+  /** track points in the cell */
+  samples: number;
+  /** distinct vehicles (tracks) that drove through it */
+  vehicles: number;
+  /** vehicle-seconds spent in it (samples / fps; null when the frame rate is unknown) */
+  dwell_s: number | null;
+  mean_speed_mps: number | null;
+  /** 85th-percentile speed of its points */
+  p85_speed_mps: number | null;
+  /** the cell in image pixels, for jobs that are not georeferenced (geometry is null then) */
+  pixel_polygon?: [number, number][];
+}
+
+export interface HeatCellFeature {
+  type: 'Feature';
+  id?: string;
+  geometry: {type: 'Polygon'; coordinates: [number, number][][]} | null;
+  properties: HeatCellProperties;
+}
+
+export interface HeatmapCollection {
+  type: 'FeatureCollection';
+  job_id: string;
+  mode: 'geo' | 'pixel';
+  cell: number;
+  cell_units: 'm' | 'px';
+  fps: number | null;
+  origin: [number, number] | null;
+  features: HeatCellFeature[];
+}

@@ -1,12 +1,14 @@
 import {MapView, OrthographicView, type PickingInfo} from '@deck.gl/core';
 import {DeckGL} from '@deck.gl/react';
 import {useCallback, useEffect, useMemo, useRef, useState} from 'react';
+import {api} from '../api/client';
 import type {Job} from '../api/types';
 import {Legend} from '../components/Legend';
 import {RATES, type Rate, TimeControls} from '../components/TimeControls';
 import {Tooltip} from '../components/Tooltip';
 import {formatDuration, formatRelative, formatSpeed, shortId} from '../format';
 import {useElementSize} from '../hooks/useElementSize';
+import {useResource} from '../hooks/useResource';
 import {
   fitGeo,
   fitOrtho,
@@ -18,6 +20,8 @@ import {
 } from './bounds';
 import {speedDomain} from './colors';
 import {makeGrid} from './grid';
+import {type HeatCell, type HeatMetric, hasSpeeds, heatCells, heatDomain} from './heat';
+import {makeHeatLayer} from './layers/heat';
 import {makeExtentLayer, makeFrameLayer, makeGridLayer} from './layers/reference';
 import {makeTracksLayer} from './layers/tracks';
 import {type Head, headsAt, makeHeadsLayer, makeTripsLayer} from './layers/trips';
@@ -30,6 +34,25 @@ export interface TrackMapProps {
 }
 
 type ViewState = GeoViewState | OrthoViewState;
+
+interface HeatHover {
+  cell: HeatCell;
+  x: number;
+  y: number;
+}
+
+/** What the map shows: the trajectories, or a heatmap of their points under them (dimmed). */
+type MapView_ = 'tracks' | HeatMetric;
+
+const VIEWS: readonly {id: MapView_; label: string; title: string}[] = [
+  {id: 'tracks', label: 'Tracks', title: 'Trajectories coloured by speed'},
+  {
+    id: 'speed',
+    label: 'Speed map',
+    title: '85th-percentile speed of the points in each cell',
+  },
+  {id: 'traffic', label: 'Traffic map', title: 'Vehicles that drove through each cell'},
+];
 
 interface Hover {
   row: TrackRow;
@@ -88,6 +111,21 @@ export function TrackMap({set, job}: TrackMapProps) {
   if (replay && !replayUsed) setReplayUsed(true);
   const [rate, setRate] = useState<Rate>(RATES[1]);
   const readyRef = useRef(false);
+  const [heatView, setHeatView] = useState<MapView_>('tracks');
+  const [heatHover, setHeatHover] = useState<HeatHover | null>(null);
+  const heatMetric = heatView === 'tracks' ? null : heatView;
+  // fetched on first use, kept while the job stays selected
+  const [heatUsed, setHeatUsed] = useState(false);
+  if (heatMetric && !heatUsed) setHeatUsed(true);
+  const heatRes = useResource(heatUsed ? `heat:${jobId}` : null, (signal) =>
+    api.heatmap(jobId, signal),
+  );
+  const cells = useMemo(() => (heatRes.data ? heatCells(heatRes.data) : []), [heatRes.data]);
+  const heatDom = useMemo(
+    () => (heatMetric ? heatDomain(cells, heatMetric) : null),
+    [cells, heatMetric],
+  );
+  const cellLabel = heatRes.data ? `${heatRes.data.cell} ${heatRes.data.cell_units}` : '';
 
   const {mode, unit} = set;
   const rows = useMemo(
@@ -166,8 +204,15 @@ export function TrackMap({set, job}: TrackMapProps) {
     [frameW, frameH],
   );
   const tracksLayer = useMemo(
-    () => makeTracksLayer(rows, {domain, dimmed: replay}),
-    [rows, domain, replay],
+    () => makeTracksLayer(rows, {domain, dimmed: replay || heatMetric !== null}),
+    [rows, domain, replay, heatMetric],
+  );
+  const heatLayer = useMemo(
+    () =>
+      heatMetric && heatDom && cells.length
+        ? makeHeatLayer(cells, {metric: heatMetric, domain: heatDom})
+        : null,
+    [cells, heatMetric, heatDom],
   );
   const heads = useMemo<Head[]>(() => (replay ? headsAt(rows, time) : []), [rows, time, replay]);
   // Every layer is memoised: a React re-render (the job list polls) must hand deck.gl the same
@@ -185,8 +230,8 @@ export function TrackMap({set, job}: TrackMapProps) {
     [heads, domain, time, replay],
   );
   const layers = useMemo(
-    () => [gridLayer, frameLayer, extentLayer, tracksLayer, tripsLayer, headsLayer],
-    [gridLayer, frameLayer, extentLayer, tracksLayer, tripsLayer, headsLayer],
+    () => [gridLayer, frameLayer, extentLayer, heatLayer, tracksLayer, tripsLayer, headsLayer],
+    [gridLayer, frameLayer, extentLayer, heatLayer, tracksLayer, tripsLayer, headsLayer],
   );
 
   const onPlay = useCallback(
@@ -216,9 +261,15 @@ export function TrackMap({set, job}: TrackMapProps) {
   }, [onPlay, playing]);
 
   const onHover = useCallback((info: PickingInfo) => {
-    const obj = info.object as TrackRow | Head | undefined;
+    const obj = info.object as TrackRow | Head | HeatCell | undefined;
+    setHeatHover(null);
     if (!obj) {
       setHover(null);
+      return;
+    }
+    if ('polygon' in obj) {
+      setHover(null);
+      setHeatHover({cell: obj, x: info.x, y: info.y});
       return;
     }
     if ('row' in obj) {
@@ -233,11 +284,16 @@ export function TrackMap({set, job}: TrackMapProps) {
   }, []);
 
   const onAfterRender = useCallback(() => {
+    // the heatmap drawn (for the browser test): its cell count and what it shows
+    const heatDrawn = heatLayer ? `${heatMetric}:${cells.length}` : '';
+    if (containerRef.current && containerRef.current.dataset.heat !== heatDrawn) {
+      containerRef.current.dataset.heat = heatDrawn;
+    }
     if (readyRef.current) return;
     readyRef.current = true;
     window.__SIMT_READY__ = {tracks: set.rows.length, job: jobId, mode};
     containerRef.current?.setAttribute('data-ready', 'true');
-  }, [set, jobId, mode]);
+  }, [set, jobId, mode, heatLayer, heatMetric, cells]);
 
   const zoomBy = (dz: number) => {
     if (!view) return;
@@ -316,6 +372,32 @@ export function TrackMap({set, job}: TrackMapProps) {
             </a>
           ))}
         </div>
+        <fieldset className="viewswitch" aria-label="Map view">
+          {VIEWS.map((v) => {
+            // a job without speeds (not georeferenced) has no speed map
+            const off =
+              v.id === 'speed' && (unit !== KMH || (cells.length > 0 && !hasSpeeds(cells)));
+            return (
+              <button
+                key={v.id}
+                type="button"
+                className="viewswitch__btn"
+                aria-pressed={heatView === v.id}
+                disabled={off}
+                title={off ? 'No speeds: the job is not georeferenced' : v.title}
+                data-testid={`view-${v.id}`}
+                onClick={() => setHeatView(v.id)}
+              >
+                {v.label}
+              </button>
+            );
+          })}
+        </fieldset>
+        {heatMetric && heatRes.error ? (
+          <div className="mapinfo__sub muted" data-testid="heat-error">
+            Heatmap unavailable: {heatRes.error.message}
+          </div>
+        ) : null}
         {warnings.length ? (
           <button
             type="button"
@@ -466,9 +548,35 @@ export function TrackMap({set, job}: TrackMapProps) {
           unit={unit.label}
           showUnknown={anyUnknown}
           showInferred={anyInferred}
+          heat={
+            heatMetric && heatDom && cells.length
+              ? {metric: heatMetric, domain: heatDom, cell: cellLabel}
+              : null
+          }
         />
       </div>
 
+      {heatHover ? (
+        <div
+          className="tooltip"
+          style={{left: heatHover.x + 14, top: heatHover.y + 14}}
+          data-testid="heat-tooltip"
+        >
+          <div className="tooltip__title">Cell {cellLabel}</div>
+          <div>
+            {heatHover.cell.vehicles} vehicle{heatHover.cell.vehicles === 1 ? '' : 's'}
+            {heatHover.cell.dwellS !== null
+              ? ` · ${heatHover.cell.dwellS.toFixed(1)} vehicle-s`
+              : ''}
+          </div>
+          {heatHover.cell.p85 !== null ? (
+            <div>
+              85th-percentile {formatSpeed(heatHover.cell.p85, unit.label)} · mean{' '}
+              {formatSpeed(heatHover.cell.mean, unit.label)}
+            </div>
+          ) : null}
+        </div>
+      ) : null}
       {hover ? (
         <Tooltip
           row={hover.row}
