@@ -282,6 +282,23 @@ async function main() {
       .locator('[data-testid="view-tracks"]')
       .click()
       .catch(() => {});
+    // the time-space diagram of the first listed scanline: how many tracks and paths it drew
+    let tsd = null;
+    const open = page.locator('[data-testid="tsd-open"]').first();
+    if (await open.count()) {
+      await open.click();
+      const panel = page.locator('[data-testid="tsd"]');
+      await panel.waitFor({timeout: 10000}).catch(() => {});
+      if (await panel.count()) {
+        tsd = {
+          scanline: await panel.getAttribute('data-scanline'),
+          tracks: Number(await panel.getAttribute('data-tracks')),
+          paths: Number(await panel.getAttribute('data-paths')),
+          svgPaths: await panel.locator('svg path').count(),
+        };
+        await page.screenshot({path: SHOT.replace(/(\.png)?$/, '-tsd.png')});
+      }
+    }
     const out = {
       ...result,
       ok: count >= MIN_PIXELS,
@@ -295,6 +312,7 @@ async function main() {
       vehicleRows,
       inferredLegend,
       heat,
+      tsd,
       mapPixels: area,
       elapsedMs: Date.now() - started,
       ...(consoleErrors.length ? {consoleErrors} : {}),

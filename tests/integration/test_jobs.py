@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import itertools
+
 import pytest
 from sqlalchemy import func, select, text
 
@@ -60,6 +62,9 @@ def test_tracks_are_georeferenced_geojson_in_postgis(api_client, finished_job, d
         assert len(coords) == len(f["properties"]["times"]) == len(f["properties"]["pixel_path"])
         measured = f["properties"]["measured"]
         assert len(measured) == len(coords) and all(isinstance(m, bool) for m in measured)
+        # the distance along the scanline per vertex, never going back
+        s_px = f["properties"]["s_px"]
+        assert len(s_px) == len(coords) and all(b >= a - 1e-6 for a, b in itertools.pairwise(s_px))
         # every vehicle is within a few hundred metres of the site origin
         for lon, lat in coords[:: max(1, len(coords) // 5)]:
             assert abs(lon - lon0) < 0.005 and abs(lat - lat0) < 0.005

@@ -95,6 +95,12 @@ def test_portal_draws_trajectories_in_chromium(portal, finished_job, tmp_path):
         assert heat["cells"] == len(cells["features"]), heat
         assert heat["legend"] == 1, heat
         assert heat["changedPixels"] > 5000, heat
+    # the time-space diagram of a scanline draws each of its tracks (split where inferred)
+    tsd = result["tsd"]
+    assert tsd is not None
+    mine = [f for f in fc["features"] if f["properties"]["scanline_id"] == tsd["scanline"]]
+    assert tsd["tracks"] == len(mine) > 0
+    assert tsd["paths"] == tsd["svgPaths"] >= len(mine)
 
 
 def test_simt_submit_has_a_stream_recorded(portal, demo_scene, tmp_path):

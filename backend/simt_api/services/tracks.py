@@ -174,6 +174,7 @@ SELECT t.id, t.job_id, t.scanline_name, t.movement, t.t_start, t.t_end, t.n_poin
        array_agg(p.t ORDER BY p.frame) AS times,
        array_agg(p.speed_mps ORDER BY p.frame) AS speeds,
        array_agg(p.measured ORDER BY p.frame) AS measured,
+       array_agg(p.s_px ORDER BY p.frame) AS ss,
        array_agg(p.u ORDER BY p.frame) AS us,
        array_agg(p.v ORDER BY p.frame) AS vs,
        array_agg(ST_X(p.geom) ORDER BY p.frame) AS lons,
@@ -213,7 +214,7 @@ def tracks_geojson(
     sql = _TRACKS_SQL.format(where="".join(f" AND {w}" for w in where))
     features = []
     for r in db.execute(text(sql), params).mappings():
-        times, speeds, us, vs = r["times"], r["speeds"], r["us"], r["vs"]
+        times, speeds, us, vs, ss = r["times"], r["speeds"], r["us"], r["vs"], r["ss"]
         measured = r["measured"]
         geometry = None
         if r["geo"]:
@@ -221,7 +222,7 @@ def tracks_geojson(
             keep = [i for i, x in enumerate(r["lons"]) if x is not None]
             times, speeds = [times[i] for i in keep], [speeds[i] for i in keep]
             measured = [measured[i] for i in keep]
-            us, vs = [us[i] for i in keep], [vs[i] for i in keep]
+            us, vs, ss = [us[i] for i in keep], [vs[i] for i in keep], [ss[i] for i in keep]
             coords = [[r["lons"][i], r["lats"][i]] for i in keep]
             if len(coords) >= 2:
                 geometry = {"type": "LineString", "coordinates": coords}
@@ -250,6 +251,9 @@ def tracks_geojson(
                     # an occlusion or extrapolated to an end point; None: not recorded)
                     "measured": measured,
                     "pixel_path": [[u, v] for u, v in zip(us, vs, strict=True)],
+                    # per vertex: the front's distance along the scanline from its first
+                    # point, in pixels (the STmap's row; a time-space diagram's ordinate)
+                    "s_px": ss,
                 },
             }
         )

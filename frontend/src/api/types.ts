@@ -69,6 +69,8 @@ export interface TrackProperties {
   measured?: (boolean | null)[] | null;
   /** image pixel coordinates [u, v], image y down */
   pixel_path: [number, number][] | null;
+  /** per vertex: the front's distance along the scanline from its first point (pixels) */
+  s_px?: (number | null)[] | null;
 }
 
 export interface LineString {

@@ -5,6 +5,7 @@ import {api} from '../api/client';
 import type {Job} from '../api/types';
 import {Legend} from '../components/Legend';
 import {RATES, type Rate, TimeControls} from '../components/TimeControls';
+import {TimeSpace} from '../components/TimeSpace';
 import {Tooltip} from '../components/Tooltip';
 import {formatDuration, formatRelative, formatSpeed, shortId} from '../format';
 import {useElementSize} from '../hooks/useElementSize';
@@ -112,6 +113,8 @@ export function TrackMap({set, job}: TrackMapProps) {
   const [rate, setRate] = useState<Rate>(RATES[1]);
   const readyRef = useRef(false);
   const [heatView, setHeatView] = useState<MapView_>('tracks');
+  // the scanline whose time-space diagram is open
+  const [tsd, setTsd] = useState<string | null>(null);
   const [heatHover, setHeatHover] = useState<HeatHover | null>(null);
   const heatMetric = heatView === 'tracks' ? null : heatView;
   // fetched on first use, kept while the job stays selected
@@ -157,6 +160,7 @@ export function TrackMap({set, job}: TrackMapProps) {
   // a few warnings are shown at once; a longer list waits behind its toggle
   const [showWarnings, setShowWarnings] = useState(() => warnings.length <= 2);
   const anyUnknown = useMemo(() => set.rows.some((r) => r.speeds.some((s) => s === null)), [set]);
+  const hasS = useMemo(() => set.rows.some((r) => r.s !== null), [set]);
   const anyInferred = useMemo(
     () => set.rows.some((r) => r.measured?.some((m) => !m) ?? false),
     [set],
@@ -438,7 +442,7 @@ export function TrackMap({set, job}: TrackMapProps) {
         {showScanlines && (stats.length > 1 || stats[0]?.id) ? (
           <ul className="scanlines" aria-label="Scanlines">
             {stats.map((s) => (
-              <li key={s.id}>
+              <li key={s.id} className="scanline__row">
                 <button
                   type="button"
                   className={`scanline${hidden.has(s.id) ? ' is-off' : ''}`}
@@ -466,6 +470,32 @@ export function TrackMap({set, job}: TrackMapProps) {
                   <span className="scanline__n mono">{s.count}</span>
                   <span className="scanline__v mono">{formatSpeed(s.meanSpeed, unit.label)}</span>
                 </button>
+                {hasS ? (
+                  <button
+                    type="button"
+                    className="scanline__tsd"
+                    aria-pressed={tsd === s.id}
+                    title="Time–space diagram of this scanline"
+                    aria-label={`Time-space diagram of ${s.id}`}
+                    data-testid="tsd-open"
+                    onClick={() => setTsd((v) => (v === s.id ? null : s.id))}
+                  >
+                    <svg viewBox="0 0 14 14" width="13" height="13" aria-hidden="true">
+                      <path
+                        d="M1.5 1.5v11h11"
+                        fill="none"
+                        stroke="currentColor"
+                        strokeWidth="1.2"
+                      />
+                      <path
+                        d="M3 3.5c3 0 4 1 5 3.5s2 3.5 4 3.5M3 7c2 0 3 1 4 2.5s1.5 2 3 2"
+                        fill="none"
+                        stroke="currentColor"
+                        strokeWidth="1.2"
+                      />
+                    </svg>
+                  </button>
+                ) : null}
               </li>
             ))}
           </ul>
@@ -556,6 +586,17 @@ export function TrackMap({set, job}: TrackMapProps) {
         />
       </div>
 
+      {tsd !== null ? (
+        <TimeSpace
+          rows={set.rows}
+          scanlineId={tsd}
+          t0={t0}
+          t1={t1}
+          domain={domain}
+          time={replay ? time : null}
+          onClose={() => setTsd(null)}
+        />
+      ) : null}
       {heatHover ? (
         <div
           className="tooltip"

@@ -36,6 +36,8 @@ export interface TrackRow {
    * null when the API did not say
    */
   measured: boolean[] | null;
+  /** per vertex: distance along the scanline from its first point (px); null when not sent */
+  s: number[] | null;
   /** share of the track's points (before decimation) that were measured, null when unknown */
   measuredFrac: number | null;
   /** mean speed in display units */
@@ -211,6 +213,12 @@ export function decimateIndices(
   return keep;
 }
 
+/** The API's per-vertex distances along the scanline, when complete and finite. */
+function vertexS(s: unknown, n: number): number[] | null {
+  if (!Array.isArray(s) || s.length !== n) return null;
+  return s.every(isFiniteNumber) ? (s as number[]) : null;
+}
+
 /** Which mode a collection is drawn in: geo as soon as any feature has a usable LineString. */
 export function detectMode(features: readonly TrackFeature[]): CoordMode {
   return features.some((f) => f.geometry?.type === 'LineString' && toPath(f.geometry.coordinates))
@@ -253,6 +261,8 @@ function featureToRow(
   let times = allTimes;
   let speeds = allSpeeds;
   let measured = allMeasured;
+  const allS = vertexS(p.s_px, fullPath.length);
+  let sPx = allS;
   if (decimate) {
     const dist = mode === 'geo' ? haversineM : euclid;
     const opts = mode === 'geo' ? DECIMATE_GEO : DECIMATE_PIXEL;
@@ -262,6 +272,7 @@ function featureToRow(
       times = keep.map((i) => allTimes[i] as number);
       speeds = keep.map((i) => allSpeeds[i] ?? null);
       measured = allMeasured ? keep.map((i) => allMeasured[i] as boolean) : null;
+      sPx = allS ? keep.map((i) => allS[i] as number) : null;
     }
   }
   return {
@@ -272,6 +283,7 @@ function featureToRow(
     times,
     speeds,
     measured,
+    s: sPx,
     measuredFrac,
     meanSpeed,
     travelTime: isFiniteNumber(p.travel_time_s) ? p.travel_time_s : null,
