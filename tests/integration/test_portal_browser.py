@@ -123,3 +123,35 @@ def test_simt_submit_has_a_stream_recorded(portal, demo_scene, tmp_path):
         capture_output=True, text=True, timeout=60, check=False,
     )  # fmt: skip
     assert bad.returncode == 2 and "--duration-s" in bad.stderr
+
+
+def test_portal_traffic_map_of_a_job_in_pixels(portal, api_client, worker, demo_scene, tmp_path):
+    """A job without a calibration: the traffic map is drawn in image pixels, there is no speed
+    map (no speeds), and the time-space diagram still works (it is in pixels anyway)."""
+    from helpers import finished, upload_scene, wait_job
+
+    out = upload_scene(api_client, demo_scene, site="Pixel portal", calibrated=False)
+    job, _ = wait_job(api_client, out["job"]["id"], until=finished)
+    assert job["state"] == "succeeded" and job["track_count"] > 0
+    r = subprocess.run(
+        ["node", str(REPO / "frontend" / "e2e" / "smoke.mjs")],
+        env={
+            **os.environ,
+            "SIMT_URL": f"{portal}/?site={job['site_id']}&job={job['id']}",
+            "SIMT_SCREENSHOT": str(tmp_path / "pixel.png"),
+        },
+        capture_output=True,
+        text=True,
+        timeout=180,
+        check=False,
+    )
+    assert r.returncode == 0, f"stdout:\n{r.stdout}\nstderr:\n{r.stderr}"
+    result = json.loads(r.stdout.strip().splitlines()[-1])
+    assert result["mode"] == "pixel" and result["tracks"] == job["track_count"]
+    assert result["heat"]["speed"] == {"disabled": True}
+    cells = httpx.get(f"{portal}/api/v1/heatmap", params={"job": job["id"]}, timeout=30).json()
+    assert cells["mode"] == "pixel" and cells["features"]
+    traffic = result["heat"]["traffic"]
+    assert traffic["cells"] == len(cells["features"]) and traffic["legend"] == 1, traffic
+    assert traffic["changedPixels"] > 2000, traffic
+    assert result["tsd"] is not None and result["tsd"]["tracks"] > 0
