@@ -278,6 +278,25 @@ async function main() {
         changedPixels: changedPixels(png, shot, box, [...exclude, ...now]),
       };
     }
+    // a coarser cell (the third size offered: 5 m, or 16 px): the map draws the API's new cells
+    const cellSelect = page.locator('[data-testid="heat-cell"]');
+    if (await cellSelect.count()) {
+      const before = await page.locator('[data-testid="map"]').getAttribute('data-heat');
+      const value = await cellSelect.locator('option').nth(2).getAttribute('value');
+      await cellSelect.selectOption(value ?? '');
+      const cells = await page
+        .waitForFunction(
+          (b) => {
+            const v = document.querySelector('[data-testid="map"]')?.getAttribute('data-heat');
+            return v && v !== b ? Number(v.split(':')[1]) : false;
+          },
+          before,
+          {timeout: 30000},
+        )
+        .then((h) => h.jsonValue())
+        .catch(() => 0);
+      heat.coarser = {cell: Number(value), cells};
+    }
     await page
       .locator('[data-testid="view-tracks"]')
       .click()

@@ -95,6 +95,12 @@ def test_portal_draws_trajectories_in_chromium(portal, finished_job, tmp_path):
         assert heat["cells"] == len(cells["features"]), heat
         assert heat["legend"] == 1, heat
         assert heat["changedPixels"] > 5000, heat
+    # a coarser cell size from the map's menu: it draws the API's cells of that size
+    coarser = result["heat"]["coarser"]
+    assert coarser["cell"] == 5
+    cells5 = httpx.get(f"{portal}/api/v1/heatmap", params={"job": job["id"], "cell": 5},
+                       timeout=30).json()  # fmt: skip
+    assert coarser["cells"] == len(cells5["features"]) < len(cells["features"])
     # the time-space diagram of a scanline draws each of its tracks (split where inferred)
     tsd = result["tsd"]
     assert tsd is not None

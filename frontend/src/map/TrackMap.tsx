@@ -55,6 +55,20 @@ const VIEWS: readonly {id: MapView_; label: string; title: string}[] = [
   {id: 'traffic', label: 'Traffic map', title: 'Vehicles that drove through each cell'},
 ];
 
+/** Heatmap cell sizes offered (undefined: the API's default, 2 m or 8 px). */
+const CELLS_M = [
+  {value: 1, label: '1 m'},
+  {value: undefined, label: '2 m'},
+  {value: 5, label: '5 m'},
+  {value: 10, label: '10 m'},
+] as const;
+const CELLS_PX = [
+  {value: 4, label: '4 px'},
+  {value: undefined, label: '8 px'},
+  {value: 16, label: '16 px'},
+  {value: 32, label: '32 px'},
+] as const;
+
 interface Hover {
   row: TrackRow;
   x: number;
@@ -120,8 +134,10 @@ export function TrackMap({set, job}: TrackMapProps) {
   // fetched on first use, kept while the job stays selected
   const [heatUsed, setHeatUsed] = useState(false);
   if (heatMetric && !heatUsed) setHeatUsed(true);
-  const heatRes = useResource(heatUsed ? `heat:${jobId}` : null, (signal) =>
-    api.heatmap(jobId, signal),
+  // cell size: the API's default (undefined: 2 m, or 8 px) or a user's choice
+  const [heatCell, setHeatCell] = useState<number | undefined>(undefined);
+  const heatRes = useResource(heatUsed ? `heat:${jobId}:${heatCell ?? ''}` : null, (signal) =>
+    api.heatmap(jobId, signal, heatCell),
   );
   const cells = useMemo(() => (heatRes.data ? heatCells(heatRes.data) : []), [heatRes.data]);
   const heatDom = useMemo(
@@ -396,6 +412,22 @@ export function TrackMap({set, job}: TrackMapProps) {
               </button>
             );
           })}
+          {heatMetric ? (
+            <select
+              className="viewswitch__cell"
+              aria-label="Heatmap cell size"
+              title="Cell size of the heatmap"
+              data-testid="heat-cell"
+              value={heatCell ?? ''}
+              onChange={(e) => setHeatCell(e.target.value ? Number(e.target.value) : undefined)}
+            >
+              {(mode === 'geo' ? CELLS_M : CELLS_PX).map((c) => (
+                <option key={c.label} value={c.value ?? ''}>
+                  {c.label}
+                </option>
+              ))}
+            </select>
+          ) : null}
         </fieldset>
         {heatMetric && heatRes.error ? (
           <div className="mapinfo__sub muted" data-testid="heat-error">
