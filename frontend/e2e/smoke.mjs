@@ -296,6 +296,26 @@ async function main() {
         .then((h) => h.jsonValue())
         .catch(() => 0);
       heat.coarser = {cell: Number(value), cells};
+      // hiding a scanline takes its points off the heatmap (the API's scanline filter)
+      const first = page.locator('[data-testid="scanline-toggle"]').first();
+      if (await first.count()) {
+        const hiddenName = ((await first.locator('.scanline__name').textContent()) ?? '').trim();
+        const was = await page.locator('[data-testid="map"]').getAttribute('data-heat');
+        await first.click();
+        const left = await page
+          .waitForFunction(
+            (b) => {
+              const v = document.querySelector('[data-testid="map"]')?.getAttribute('data-heat');
+              return v && v !== b ? Number(v.split(':')[1]) : false;
+            },
+            was,
+            {timeout: 30000},
+          )
+          .then((h) => h.jsonValue())
+          .catch(() => null);
+        heat.hidden = {scanline: hiddenName.replace(/\s*⚠$/, ''), cells: left};
+        await first.click();
+      }
     }
     await page
       .locator('[data-testid="view-tracks"]')

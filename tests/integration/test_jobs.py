@@ -450,6 +450,12 @@ def test_heatmap_bins_the_stored_points(api_client, finished_job):
     one = api_client.get(f"/api/v1/heatmap?job={job['id']}&cell=3&scanline={sid}").json()
     assert sum(f["properties"]["samples"] for f in one["features"]) == sum(
         r["scanline_id"] == sid for r in rows)  # fmt: skip
+    ids = sorted({r["scanline_id"] for r in rows})[:2]
+    two = api_client.get(f"/api/v1/heatmap?job={job['id']}&scanline={ids[0]}&scanline={ids[1]}").json()
+    assert sum(f["properties"]["samples"] for f in two["features"]) == sum(
+        r["scanline_id"] in ids for r in rows)  # fmt: skip
+    none = api_client.get(f"/api/v1/heatmap?job={job['id']}&scanline=no-such-scanline").json()
+    assert none["features"] == [] and none["mode"] == "geo" and none["cell_units"] == "m"
     win = api_client.get(f"/api/v1/heatmap?job={job['id']}&t0=5&t1=10").json()
     assert sum(f["properties"]["samples"] for f in win["features"]) == sum(
         5 <= r["time_s"] <= 10 for r in rows)  # fmt: skip

@@ -101,6 +101,12 @@ def test_portal_draws_trajectories_in_chromium(portal, finished_job, tmp_path):
     cells5 = httpx.get(f"{portal}/api/v1/heatmap", params={"job": job["id"], "cell": 5},
                        timeout=30).json()  # fmt: skip
     assert coarser["cells"] == len(cells5["features"]) < len(cells["features"])
+    # ... and hiding a scanline takes its points off it
+    gone = result["heat"]["hidden"]
+    rest = sorted(listed - {gone["scanline"]})
+    cells_rest = httpx.get(f"{portal}/api/v1/heatmap",
+                           params={"job": job["id"], "cell": 5, "scanline": rest}, timeout=30).json()  # fmt: skip
+    assert gone["cells"] == len(cells_rest["features"]) and gone["scanline"] in listed, gone
     # the time-space diagram of a scanline draws each of its tracks (split where inferred)
     tsd = result["tsd"]
     assert tsd is not None

@@ -20,7 +20,10 @@ def heatmap(
         Query(gt=0, le=1000, description="cell size: metres when georeferenced (default 2), "
                                          "image pixels otherwise (default 8)"),
     ] = None,
-    scanline: Annotated[str | None, Query(description="only this scanline's tracks")] = None,
+    scanline: Annotated[
+        list[str] | None,
+        Query(description="only these scanlines' tracks (repeat the parameter for several)"),
+    ] = None,
     t0: Annotated[float | None, Query(description="points from this time (s)")] = None,
     t1: Annotated[float | None, Query(description="points up to this time (s)")] = None,
     measured_only: Annotated[

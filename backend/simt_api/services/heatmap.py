@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import math
 import uuid
+from collections.abc import Sequence
 from typing import Any
 
 from sqlalchemy import text
@@ -25,8 +26,10 @@ from simt_api.services import jobs as jobs_service
 #: the most cells one answer may hold (a finer cell over a large job is refused)
 MAX_CELLS = 200_000
 
+_GEO_SQL = "SELECT EXISTS (SELECT 1 FROM tracks WHERE job_id = :job AND geom IS NOT NULL)"
+
 _EXTENT_SQL = """
-SELECT count(p.geom) AS geo, min(ST_X(p.geom)) AS lon0, min(ST_Y(p.geom)) AS lat0,
+SELECT min(ST_X(p.geom)) AS lon0, min(ST_Y(p.geom)) AS lat0,
        max(ST_X(p.geom)) AS lon1, max(ST_Y(p.geom)) AS lat1,
        min(p.u) AS u0, min(p.v) AS v0, max(p.u) AS u1, max(p.v) AS v1
 FROM track_points p JOIN tracks t ON t.id = p.track_id
@@ -61,7 +64,7 @@ def job_heatmap(
     job_id: uuid.UUID,
     *,
     cell: float | None = None,
-    scanline: str | None = None,
+    scanline: str | Sequence[str] | None = None,
     t0: float | None = None,
     t1: float | None = None,
     measured_only: bool = False,
@@ -74,7 +77,8 @@ def job_heatmap(
         Cell size: metres for a georeferenced job (default 2), image pixels otherwise
         (default 8).
     scanline, t0, t1 : optional
-        Only this scanline's tracks, only points from ``t0`` to ``t1`` seconds.
+        Only this scanline's (or these scanlines') tracks, only points from ``t0`` to ``t1``
+        seconds.
     measured_only : bool
         Only points whose front was measured on the STmap (not bridged or extrapolated).
 
@@ -100,8 +104,9 @@ def job_heatmap(
     where: list[str] = []
     params: dict[str, Any] = {"job": job_id}
     if scanline is not None:
-        where.append("t.scanline_name = :scanline")
-        params["scanline"] = scanline
+        names = [scanline] if isinstance(scanline, str) else list(scanline)
+        where.append("t.scanline_name = ANY(:scanlines)")
+        params["scanlines"] = names
     if t0 is not None:
         where.append("p.t >= :t0")
         params["t0"] = t0
@@ -111,8 +116,11 @@ def job_heatmap(
     if measured_only:
         where.append("p.measured IS TRUE")
     clause = "".join(f" AND {w}" for w in where)
+    # the job's mode, whatever the filters keep (an empty answer keeps its units)
+    geo = bool(db.execute(text(_GEO_SQL), {"job": job_id}).scalar())
+    if geo:
+        clause += " AND p.geom IS NOT NULL"
     ext = db.execute(text(_EXTENT_SQL.format(where=clause)), params).mappings().one()
-    geo = bool(ext["geo"])
     size = float(cell) if cell is not None else (2.0 if geo else 8.0)
     fps = (job.summary or {}).get("fps")
     fps = float(fps) if isinstance(fps, int | float) and fps > 0 else None
@@ -133,7 +141,6 @@ def job_heatmap(
         mx, my = metres_per_degree(y0)
         span = ((float(ext["lon1"]) - x0) * mx, (float(ext["lat1"]) - y0) * my)
         cols = {"x": "ST_X(p.geom)", "y": "ST_Y(p.geom)"}
-        clause += " AND p.geom IS NOT NULL"
     else:
         x0, y0, mx, my = float(ext["u0"]), float(ext["v0"]), 1.0, 1.0
         span = (float(ext["u1"]) - x0, float(ext["v1"]) - y0)

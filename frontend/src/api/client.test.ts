@@ -19,6 +19,17 @@ describe('ApiClient', () => {
     expect(new ApiClient().url('/sites')).toBe('/api/v1/sites');
   });
 
+  it('repeats a list parameter (the heatmap of some scanlines)', async () => {
+    const seen: string[] = [];
+    const api = new ApiClient({fetch: fakeFetch(200, {features: []}, seen)});
+    await api.heatmap('j', undefined, 5, ['NB-T1', 'SB L1']);
+    await api.heatmap('j');
+    expect(seen).toEqual([
+      '/api/v1/heatmap?job=j&cell=5&scanline=NB-T1&scanline=SB+L1',
+      '/api/v1/heatmap?job=j',
+    ]);
+  });
+
   it('requests the contract paths and returns the parsed body', async () => {
     const seen: string[] = [];
     const api = new ApiClient({fetch: fakeFetch(200, GEO_TRACKS, seen)});

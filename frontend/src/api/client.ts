@@ -19,6 +19,9 @@ export class ApiError extends Error {
 
 export type Fetch = typeof fetch;
 
+/** Query parameters; a list repeats its parameter. */
+export type Query = Record<string, string | number | readonly (string | number)[] | undefined>;
+
 export interface ApiClientOptions {
   /** Prefix of every path; the portal is served by the API itself, so '' by default. */
   baseUrl?: string;
@@ -44,20 +47,18 @@ export class ApiClient {
     this.fetchImpl = fetchImpl ?? ((input, init) => globalThis.fetch(input, init));
   }
 
-  url(path: string, query: Record<string, string | number | undefined> = {}): string {
+  url(path: string, query: Query = {}): string {
     const params = new URLSearchParams();
     for (const [key, value] of Object.entries(query)) {
-      if (value !== undefined && value !== '') params.set(key, String(value));
+      // a list repeats the parameter (FastAPI's list queries)
+      if (Array.isArray(value)) for (const v of value) params.append(key, String(v));
+      else if (value !== undefined && value !== '') params.set(key, String(value));
     }
     const qs = params.toString();
     return `${this.baseUrl}/api/v1${path}${qs ? `?${qs}` : ''}`;
   }
 
-  async get<T>(
-    path: string,
-    query?: Record<string, string | number | undefined>,
-    signal?: AbortSignal,
-  ): Promise<T> {
+  async get<T>(path: string, query?: Query, signal?: AbortSignal): Promise<T> {
     const url = this.url(path, query);
     let response: Response;
     try {
@@ -102,9 +103,21 @@ export class ApiClient {
     return this.get<TrackCollection>('/tracks', {job: jobId}, signal);
   }
 
-  /** The job's points binned in square cells (default cell: 2 m, or 8 px without geometry). */
-  heatmap(jobId: string, signal?: AbortSignal, cell?: number): Promise<HeatmapCollection> {
-    return this.get<HeatmapCollection>('/heatmap', {job: jobId, cell}, signal);
+  /**
+   * The job's points binned in square cells (default cell: 2 m, or 8 px without geometry),
+   * optionally of some scanlines only.
+   */
+  heatmap(
+    jobId: string,
+    signal?: AbortSignal,
+    cell?: number,
+    scanlines?: readonly string[],
+  ): Promise<HeatmapCollection> {
+    return this.get<HeatmapCollection>(
+      '/heatmap',
+      {job: jobId, cell, ...(scanlines ? {scanline: scanlines} : {})},
+      signal,
+    );
   }
 }
 

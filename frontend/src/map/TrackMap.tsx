@@ -136,8 +136,17 @@ export function TrackMap({set, job}: TrackMapProps) {
   if (heatMetric && !heatUsed) setHeatUsed(true);
   // cell size: the API's default (undefined: 2 m, or 8 px) or a user's choice
   const [heatCell, setHeatCell] = useState<number | undefined>(undefined);
-  const heatRes = useResource(heatUsed ? `heat:${jobId}:${heatCell ?? ''}` : null, (signal) =>
-    api.heatmap(jobId, signal, heatCell),
+  // the scanlines shown (all: no filter), so that hiding a scanline takes it off the heatmap too
+  const shownScanlines = useMemo(
+    () =>
+      hidden.size
+        ? [...new Set(set.rows.map((r) => r.scanlineId))].filter((id) => !hidden.has(id)).sort()
+        : null,
+    [set, hidden],
+  );
+  const heatKey = `heat:${jobId}:${heatCell ?? ''}:${shownScanlines?.join('\u0000') ?? '*'}`;
+  const heatRes = useResource(heatUsed ? heatKey : null, (signal) =>
+    api.heatmap(jobId, signal, heatCell, shownScanlines ?? undefined),
   );
   const cells = useMemo(() => (heatRes.data ? heatCells(heatRes.data) : []), [heatRes.data]);
   const heatDom = useMemo(
