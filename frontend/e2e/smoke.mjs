@@ -46,6 +46,21 @@ const ARGS = [
 
 const RAMP = JSON.parse(readFileSync(join(here, '../src/map/speed-ramp.json'), 'utf8')).stops;
 
+/** The cell count of the next heatmap the map draws after `before` (its data-heat), or null. */
+async function nextHeat(page, before) {
+  return page
+    .waitForFunction(
+      (b) => {
+        const v = document.querySelector('[data-testid="map"]')?.getAttribute('data-heat');
+        return v && v !== b ? Number(v.split(':')[1]) : false;
+      },
+      before,
+      {timeout: 30000},
+    )
+    .then((h) => h.jsonValue())
+    .catch(() => null);
+}
+
 /** Pixels of the map area (outside the overlays) that differ between two screenshots. */
 export function changedPixels(a, b, box, exclude = []) {
   let n = 0;
@@ -284,17 +299,7 @@ async function main() {
       const before = await page.locator('[data-testid="map"]').getAttribute('data-heat');
       const value = await cellSelect.locator('option').nth(2).getAttribute('value');
       await cellSelect.selectOption(value ?? '');
-      const cells = await page
-        .waitForFunction(
-          (b) => {
-            const v = document.querySelector('[data-testid="map"]')?.getAttribute('data-heat');
-            return v && v !== b ? Number(v.split(':')[1]) : false;
-          },
-          before,
-          {timeout: 30000},
-        )
-        .then((h) => h.jsonValue())
-        .catch(() => 0);
+      const cells = await nextHeat(page, before);
       heat.coarser = {cell: Number(value), cells};
       // hiding a scanline takes its points off the heatmap (the API's scanline filter)
       const first = page.locator('[data-testid="scanline-toggle"]').first();
@@ -302,17 +307,7 @@ async function main() {
         const hiddenName = ((await first.locator('.scanline__name').textContent()) ?? '').trim();
         const was = await page.locator('[data-testid="map"]').getAttribute('data-heat');
         await first.click();
-        const left = await page
-          .waitForFunction(
-            (b) => {
-              const v = document.querySelector('[data-testid="map"]')?.getAttribute('data-heat');
-              return v && v !== b ? Number(v.split(':')[1]) : false;
-            },
-            was,
-            {timeout: 30000},
-          )
-          .then((h) => h.jsonValue())
-          .catch(() => null);
+        const left = await nextHeat(page, was);
         heat.hidden = {scanline: hiddenName.replace(/\s*⚠$/, ''), cells: left};
         await first.click();
       }
