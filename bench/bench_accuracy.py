@@ -130,6 +130,36 @@ def event_resolutions(scene: Path, events_csv: Path) -> list[tuple[str, str, str
     return out
 
 
+#: traffic on a scanline, against the camera: its first point farther from the camera's foot
+DIRECTION_CLASSES = ("towards camera", "away from camera", "unknown")
+
+
+def event_directions(scene: Path, events_csv: Path) -> list[tuple[str, str, str]]:
+    """(direction, kind, outcome) of every truth event of one scene.
+
+    A scanline's traffic drives towards the camera when its first point lies farther from the
+    camera's foot on the ground than its last point (the scene's true camera). On a high pole
+    at an intersection those are the approaches, whose entries are far away and whose queues
+    wait in the far field.
+    """
+    from jobs.process import _parse_calibration
+    from pipeline.scanline import parse_scanlines
+
+    camera = _parse_calibration(json.loads((scene / "camera.json").read_text()))
+    foot = np.asarray(camera.camera_position, dtype=float)[:2]
+    where: dict[str, str] = {}
+    for sl in parse_scanlines(json.loads((scene / "scanlines.json").read_text())):
+        ends = camera.pixel_to_ground(np.asarray([sl.points[0], sl.points[-1]], dtype=float))
+        if np.all(np.isfinite(ends)):
+            d0, d1 = np.linalg.norm(ends[:, :2] - foot, axis=1)
+            where[sl.id] = DIRECTION_CLASSES[0] if d0 > d1 else DIRECTION_CLASSES[1]
+    with events_csv.open(newline="") as fh:
+        return [
+            (where.get(r["scanline_id"], DIRECTION_CLASSES[2]), r["kind"], r["outcome"])
+            for r in csv.DictReader(fh)
+        ]
+
+
 def hidden_end_events(summary_json: Path, events_csv: Path) -> Counter[str]:
     """Truth events at the scanline ends ``simt process`` warns are hidden, and matched.
 
@@ -256,6 +286,7 @@ def main() -> int:
     by_speed: Counter[tuple[str, str, str]] = Counter()
     by_passage: Counter[tuple[str, str, str]] = Counter()
     by_res: Counter[tuple[str, str, str]] = Counter()
+    by_dir: Counter[tuple[str, str, str]] = Counter()
     budget: Counter[str] = Counter()
     visible: Counter[str] = Counter()
     chain: list[float] = []
@@ -276,6 +307,7 @@ def main() -> int:
         by_speed.update(event_speeds(scene, scene / "events.csv"))
         by_passage.update(event_passages(scene, scene / "events.csv"))
         by_res.update(event_resolutions(scene, scene / "events.csv"))
+        by_dir.update(event_directions(scene, scene / "events.csv"))
         visible.update(hidden_end_events(scene / "run" / "summary.json", scene / "events.csv"))
         budget.update(
             loss_budget(scene, scene / "run" / "trajectories.csv", scene / "events.csv", total)
@@ -327,6 +359,10 @@ def main() -> int:
             {"passage": c, "kind": k, "outcome": o, "n": n}
             for (c, k, o), n in sorted(by_passage.items())
         ],
+        "events_by_direction": [
+            {"direction": c, "kind": k, "outcome": o, "n": n}
+            for (c, k, o), n in sorted(by_dir.items())
+        ],
         "events_by_ground_resolution": [
             {"kind": k, "resolution": c, "outcome": o, "n": n} for (k, c, o), n in sorted(by_res.items())
         ],
@@ -360,6 +396,11 @@ def main() -> int:
         "truth events by the vehicle's passage in the clip: matched / all (lost by cause)",
         by_passage,
         [(f"{c:>23} {k:5}", (c, k)) for c in PASSAGE_CLASSES.values() for k in kinds],
+    )
+    _print_breakdown(
+        "truth events by the scanline's traffic against the camera: matched / all (lost by cause)",
+        by_dir,
+        [(f"{c:>16} {k:5}", (c, k)) for c in DIRECTION_CLASSES for k in kinds],
     )
     _print_breakdown(
         "truth events by the road length a scanline pixel covers at the point: matched / all",
