@@ -6,7 +6,7 @@ given (``docs/contracts.md``).
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from functools import lru_cache
 from typing import Any
 
@@ -230,13 +230,7 @@ def georeference_points(
         return _with_kinematics(cal, t, world, params)
     D = np.asarray(path_m, dtype=float).ravel().copy()
     D[~np.all(np.isfinite(X), axis=1)] = np.nan
-    try:
-        kin = path_kinematics(t, D, m_per_px, measured, params)
-    except ValueError as exc:
-        raise CalibrationError(f"cannot derive kinematics: {exc}") from exc
-    world["speed_mps"] = kin["speed_mps"]
-    world["accel_mps2"] = kin["accel_mps2"]
-    return {k: np.asarray(world[k], dtype=float) for k in WORLD_KEYS}
+    return _with_speeds(world, lambda: path_kinematics(t, D, m_per_px, measured, params))
 
 
 def _with_kinematics(
@@ -249,8 +243,15 @@ def _with_kinematics(
     finite = np.all(np.isfinite(pos_m), axis=1)
     if np.any(finite):
         pos_m = pos_m - pos_m[np.flatnonzero(finite)[0]]
+    return _with_speeds(world, lambda: smooth_kinematics(t, pos_m, params))
+
+
+def _with_speeds(
+    world: dict[str, FloatArray], smooth: Callable[[], dict[str, FloatArray]]
+) -> dict[str, FloatArray]:
+    """The world columns with ``speed_mps`` and ``accel_mps2`` from one of the smoothers."""
     try:
-        kin = smooth_kinematics(t, pos_m, params)
+        kin = smooth()
     except ValueError as exc:
         raise CalibrationError(f"cannot derive kinematics: {exc}") from exc
     world["speed_mps"] = kin["speed_mps"]

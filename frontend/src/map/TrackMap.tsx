@@ -55,19 +55,11 @@ const VIEWS: readonly {id: MapView_; label: string; title: string}[] = [
   {id: 'traffic', label: 'Traffic map', title: 'Vehicles that drove through each cell'},
 ];
 
-/** Heatmap cell sizes offered (undefined: the API's default, 2 m or 8 px). */
-const CELLS_M = [
-  {value: 1, label: '1 m'},
-  {value: undefined, label: '2 m'},
-  {value: 5, label: '5 m'},
-  {value: 10, label: '10 m'},
-] as const;
-const CELLS_PX = [
-  {value: 4, label: '4 px'},
-  {value: undefined, label: '8 px'},
-  {value: 16, label: '16 px'},
-  {value: 32, label: '32 px'},
-] as const;
+/** Heatmap cell sizes offered per coordinate mode; `api` is the API's default (sent as none). */
+const CELL_SIZES = {
+  geo: {sizes: [1, 2, 5, 10], unit: 'm', api: 2},
+  pixel: {sizes: [4, 8, 16, 32], unit: 'px', api: 8},
+} as const;
 
 interface Hover {
   row: TrackRow;
@@ -137,12 +129,10 @@ export function TrackMap({set, job}: TrackMapProps) {
   // cell size: the API's default (undefined: 2 m, or 8 px) or a user's choice
   const [heatCell, setHeatCell] = useState<number | undefined>(undefined);
   // the scanlines shown (all: no filter), so that hiding a scanline takes it off the heatmap too
+  const stats = useMemo(() => scanlineStats(set.rows), [set]);
   const shownScanlines = useMemo(
-    () =>
-      hidden.size
-        ? [...new Set(set.rows.map((r) => r.scanlineId))].filter((id) => !hidden.has(id)).sort()
-        : null,
-    [set, hidden],
+    () => (hidden.size ? stats.map((st) => st.id).filter((id) => !hidden.has(id)) : null),
+    [stats, hidden],
   );
   const heatKey = `heat:${jobId}:${heatCell ?? ''}:${shownScanlines?.join('\u0000') ?? '*'}`;
   const heatRes = useResource(heatUsed ? heatKey : null, (signal) =>
@@ -173,7 +163,6 @@ export function TrackMap({set, job}: TrackMapProps) {
   const [t0, t1] = useMemo(() => timeExtent(set.rows), [set]);
   const trailLength = trailLengthFor(t0, t1);
   const [time, setTime] = useState(t0);
-  const stats = useMemo(() => scanlineStats(set.rows), [set]);
   const warnings = useMemo(() => summaryWarnings(job.summary), [job.summary]);
   const warned = useMemo(() => {
     const by = new Map<string, string[]>();
@@ -430,9 +419,9 @@ export function TrackMap({set, job}: TrackMapProps) {
               value={heatCell ?? ''}
               onChange={(e) => setHeatCell(e.target.value ? Number(e.target.value) : undefined)}
             >
-              {(mode === 'geo' ? CELLS_M : CELLS_PX).map((c) => (
-                <option key={c.label} value={c.value ?? ''}>
-                  {c.label}
+              {CELL_SIZES[mode].sizes.map((c) => (
+                <option key={c} value={c === CELL_SIZES[mode].api ? '' : c}>
+                  {c} {CELL_SIZES[mode].unit}
                 </option>
               ))}
             </select>

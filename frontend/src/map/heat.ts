@@ -9,7 +9,7 @@ import {
   speedColor,
   speedDomain,
 } from './colors';
-import type {Position2} from './rows';
+import {KMH, type Position2} from './rows';
 
 /** What a cell's colour shows: its 85th-percentile speed, or how many vehicles drove through. */
 export type HeatMetric = 'speed' | 'traffic';
@@ -39,10 +39,8 @@ export const TRAFFIC_RAMP: readonly RGB[] = [
   [250, 225, 120],
 ];
 
-const KMH_PER_MPS = 3.6;
-
 function kmh(v: number | null | undefined): number | null {
-  return v === null || v === undefined || !Number.isFinite(v) ? null : v * KMH_PER_MPS;
+  return v === null || v === undefined || !Number.isFinite(v) ? null : v * KMH.factor;
 }
 
 /** Cells with their polygon in the map's coordinates (lon/lat, or image pixels) and km/h. */
