@@ -134,13 +134,12 @@ def event_resolutions(scene: Path, events_csv: Path) -> list[tuple[str, str, str
 DIRECTION_CLASSES = ("towards camera", "away from camera", "unknown")
 
 
-def event_directions(scene: Path, events_csv: Path) -> list[tuple[str, str, str]]:
-    """(direction, kind, outcome) of every truth event of one scene.
+def scanline_directions(scene: Path) -> dict[str, str]:
+    """Scanline id → whether its traffic drives towards the camera or away from it.
 
-    A scanline's traffic drives towards the camera when its first point lies farther from the
-    camera's foot on the ground than its last point (the scene's true camera). On a high pole
-    at an intersection those are the approaches, whose entries are far away and whose queues
-    wait in the far field.
+    Towards the camera when the scanline's first point lies farther from the camera's foot on
+    the ground than its last point (the scene's true camera); scanlines whose ends miss the
+    ground are left out.
     """
     from jobs.process import _parse_calibration
     from pipeline.scanline import parse_scanlines
@@ -153,6 +152,53 @@ def event_directions(scene: Path, events_csv: Path) -> list[tuple[str, str, str]
         if np.all(np.isfinite(ends)):
             d0, d1 = np.linalg.norm(ends[:, :2] - foot, axis=1)
             where[sl.id] = DIRECTION_CLASSES[0] if d0 > d1 else DIRECTION_CLASSES[1]
+    return where
+
+
+#: where a speed sample of a matched track lies (:func:`speed_samples`), in print order
+SAMPLE_KINDS = (
+    "measured, on its vehicle",
+    "measured, off it",
+    "inferred head",
+    "inferred gap",
+    "inferred tail",
+)
+
+
+def speed_samples(scene: Path, matches: list[Any]) -> dict[tuple[str, str], list[float]]:
+    """Relative speed errors (%) of matched tracks' samples by (direction, sample kind).
+
+    ``matches`` come from :func:`bench_calibration.chain_matches`. A measured sample is *off
+    its vehicle* when its front is more than ``ON_VEHICLE_PX`` from the truth's: the tracker
+    followed something else there, whatever the speed estimator does.
+    """
+    from bench_calibration import ON_VEHICLE_PX
+
+    where = scanline_directions(scene)
+    out: dict[tuple[str, str], list[float]] = {}
+    names = {"head": SAMPLE_KINDS[2], "gap": SAMPLE_KINDS[3], "tail": SAMPLE_KINDS[4]}
+    for m in matches:
+        rel = (m.speed_mps - m.true_mps) / m.true_mps * 100
+        on = np.abs(m.ds_px) <= ON_VEHICLE_PX
+        direction = where.get(m.scanline_id, DIRECTION_CLASSES[2])
+        for k, kind in enumerate(m.kind):
+            if kind == "measured":
+                name = SAMPLE_KINDS[0] if on[k] else SAMPLE_KINDS[1]
+            else:
+                name = names[str(kind)]
+            out.setdefault((direction, name), []).append(float(rel[k]))
+    return out
+
+
+def event_directions(scene: Path, events_csv: Path) -> list[tuple[str, str, str]]:
+    """(direction, kind, outcome) of every truth event of one scene.
+
+    A scanline's traffic drives towards the camera when its first point lies farther from the
+    camera's foot on the ground than its last point (the scene's true camera). On a high pole
+    at an intersection those are the approaches, whose entries are far away and whose queues
+    wait in the far field.
+    """
+    where = scanline_directions(scene)
     with events_csv.open(newline="") as fh:
         return [
             (where.get(r["scanline_id"], DIRECTION_CLASSES[2]), r["kind"], r["outcome"])
@@ -276,7 +322,7 @@ def main() -> int:
     ap.add_argument("--params", type=Path, default=None, help="EngineParams overrides for simt process")
     args = ap.parse_args()
 
-    from bench_calibration import chain_errors  # the whole-chain scoring of --chain
+    from bench_calibration import chain_matches, match_errors  # the scoring of --chain
 
     simt = [sys.executable, "-m", "simt"]
     work = args.work or Path(tempfile.mkdtemp(prefix="simt-acc-"))
@@ -291,6 +337,7 @@ def main() -> int:
     visible: Counter[str] = Counter()
     chain: list[float] = []
     chain_measured: list[float] = []
+    samples: dict[tuple[str, str], list[float]] = {}
     for seed in args.seeds:
         scene = work / f"seed{seed}"
         t0 = time.perf_counter()
@@ -312,7 +359,10 @@ def main() -> int:
         budget.update(
             loss_budget(scene, scene / "run" / "trajectories.csv", scene / "events.csv", total)
         )
-        per_track, per_track_measured = chain_errors(scene, scene / "run" / "trajectories.csv")
+        matches = chain_matches(scene, scene / "run" / "trajectories.csv")
+        per_track, per_track_measured = match_errors(matches)
+        for key, errs in speed_samples(scene, matches).items():
+            samples.setdefault(key, []).extend(errs)
         chain += per_track
         chain_measured += per_track_measured
         per = json.loads((scene / "eval.json").read_text())["scanlines"]
@@ -374,6 +424,16 @@ def main() -> int:
             "share_under_3pct": float(np.mean(np.asarray(chain) < 3.0)) if chain else None,
             "median_measured_only": float(np.median(chain_measured)) if chain_measured else None,
         },
+        "speed_samples": [
+            {
+                "direction": d,
+                "kind": k,
+                "samples": len(v),
+                "median_abs_error_pct": float(np.median(np.abs(v))),
+                "median_error_pct": float(np.median(v)),
+            }
+            for (d, k), v in sorted(samples.items())
+        ],
         "targets": {"count_accuracy": 0.97, "time_accuracy": 0.95, "speed_error_pct": 3.0},
     }
     print(
@@ -433,6 +493,21 @@ def main() -> int:
             f"{wc['median']:.2f} % over {wc['tracks']} tracks ({100 * wc['share_under_3pct']:.0f} % "
             f"of them under 3 %; measured samples only {wc['median_measured_only'] or 0:.2f} %)"
         )
+    if summary["speed_samples"]:
+        print(
+            "speed samples of matched tracks (true speed over 2 m/s), by where they lie: share of "
+            "the direction's samples, median |error| (median signed error)"
+        )
+        for d in DIRECTION_CLASSES:
+            cells = {r["kind"]: r for r in summary["speed_samples"] if r["direction"] == d}
+            n_dir = sum(r["samples"] for r in cells.values())
+            for k in SAMPLE_KINDS:
+                if k in cells:
+                    r = cells[k]
+                    print(
+                        f"  {d:16} {k:24} {100 * r['samples'] / n_dir:5.1f} %  "
+                        f"{r['median_abs_error_pct']:6.2f} % ({r['median_error_pct']:+.2f} %)"
+                    )
     if args.json:
         args.json.write_text(json.dumps(summary, indent=2))
     return 0

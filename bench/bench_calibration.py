@@ -30,6 +30,7 @@ import math
 import os
 import sys
 import time
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -415,15 +416,35 @@ def _truth_tracks(folder: Path) -> dict[tuple[str, str], np.ndarray]:
     return {k: np.array(sorted(v)) for k, v in groups.items() if len(v) >= 31}
 
 
-def chain_errors(
+#: a matched track's sample is "on its vehicle" when its front is within this of the truth's
+ON_VEHICLE_PX = 15.0
+
+
+@dataclass
+class ChainMatch:
+    """One detected track matched to its truth vehicle (see :func:`chain_matches`).
+
+    Per common sample with a true speed over 2 m/s: the true and the reported speed (m/s), the
+    front's error along the scanline (reported − true, px), and where the sample lies in the
+    track: ``"measured"``, or an inferred ``"head"`` (before the first measured sample),
+    ``"gap"`` (between measured ones) or ``"tail"`` (after the last).
+    """
+
+    scanline_id: str
+    true_mps: np.ndarray
+    speed_mps: np.ndarray
+    ds_px: np.ndarray
+    kind: np.ndarray
+
+
+def chain_matches(
     folder: Path, traj: Path, truth: dict[tuple[str, str], np.ndarray] | None = None
-) -> tuple[list[float], list[float]]:
-    """Whole-chain speed errors of a ``simt process`` run on a ``simt synth`` scene.
+) -> list[ChainMatch]:
+    """Detected tracks of a ``simt process`` run matched to the truth of a ``simt synth`` scene.
 
     Each detected track is matched to the truth vehicle of its scanline it shares most frames
-    with (at least 10, median ``|s_px|`` difference under 25 px). Returns, per matched track,
-    the median ``|speed error|`` in % over its samples whose true speed exceeds 2 m/s (at least
-    10), and the same over its ``measured = 1`` samples only.
+    with (at least 10, median ``|s_px|`` difference under 25 px); tracks with fewer than 10
+    common samples faster than 2 m/s are left out.
     """
     import csv
 
@@ -435,8 +456,7 @@ def chain_errors(
                 (float(r["frame"]), float(r["s_px"]),
                  float(r["speed_mps"]) if r["speed_mps"] else float("nan"),
                  0.0 if r.get("measured") == "0" else 1.0))  # fmt: skip
-    per2: list[float] = []
-    per_meas: list[float] = []
+    out: list[ChainMatch] = []
     for (_, sl), v in det.items():
         d = np.array(sorted(v))
         best = None
@@ -452,11 +472,44 @@ def chain_errors(
         ia, ib, g = best
         vt = np.hypot(np.gradient(g[:, 5], g[:, 1]), np.gradient(g[:, 6], g[:, 1]))[ib]
         ok = (vt > 2.0) & np.isfinite(d[ia, 2])
-        if ok.sum() >= 10:
-            per2.append(float(np.median(np.abs(d[ia, 2][ok] - vt[ok]) / vt[ok] * 100)))
-        okm = ok & (d[ia, 3] > 0)
+        if ok.sum() < 10:
+            continue
+        meas = d[:, 3] > 0
+        idx = np.flatnonzero(meas)
+        kind = np.full(d.shape[0], "gap", dtype=object)
+        kind[meas] = "measured"
+        if idx.size:
+            kind[: idx[0]] = "head"
+            kind[idx[-1] + 1 :] = "tail"
+        else:
+            kind[:] = "head"
+        out.append(ChainMatch(sl, vt[ok], d[ia, 2][ok], (d[ia, 1] - g[ib, 2])[ok], kind[ia][ok]))
+    return out
+
+
+def chain_errors(
+    folder: Path, traj: Path, truth: dict[tuple[str, str], np.ndarray] | None = None
+) -> tuple[list[float], list[float]]:
+    """Whole-chain speed errors of a ``simt process`` run on a ``simt synth`` scene.
+
+    Per matched track (:func:`chain_matches`), the median ``|speed error|`` in % over its
+    samples whose true speed exceeds 2 m/s (at least 10), and the same over its
+    ``measured = 1`` samples only.
+    """
+    return match_errors(chain_matches(folder, traj, truth))
+
+
+def match_errors(matches: list[ChainMatch]) -> tuple[list[float], list[float]]:
+    """Per track, the median ``|speed error|`` in % over all its samples, and over its measured
+    ones (tracks with at least 10), from :func:`chain_matches`."""
+    per2: list[float] = []
+    per_meas: list[float] = []
+    for m in matches:
+        rel = np.abs(m.speed_mps - m.true_mps) / m.true_mps * 100
+        per2.append(float(np.median(rel)))
+        okm = m.kind == "measured"
         if okm.sum() >= 10:
-            per_meas.append(float(np.median(np.abs(d[ia, 2][okm] - vt[okm]) / vt[okm] * 100)))
+            per_meas.append(float(np.median(rel[okm])))
     return per2, per_meas
 
 
