@@ -56,6 +56,12 @@ class KinematicsParams:
     inferred_weight : float
         Weight of a sample whose front was not measured (bridged or extrapolated), against
         a measured one.
+    head_weight : float
+        Weight of the inferred samples *before* a track's first measured one (its head, which
+        the engine extrapolates back to the entry at the first measured speed): next to none,
+        so the fit carries the measured motion back through the head instead of reporting
+        the extrapolation's constant speed. A car first measured while it accelerates away
+        from a queue was slower in its head.
     iterations : int
         Rounds of the reweighted fit.
     """
@@ -69,6 +75,7 @@ class KinematicsParams:
     jerk_psd: float = 0.03
     huber_k: float = 1.0
     inferred_weight: float = 0.05
+    head_weight: float = 0.001
     iterations: int = 5
 
 
@@ -249,7 +256,8 @@ def path_kinematics(
     A robust smoothing spline (see the module's notes): weighted least squares plus the jerk
     penalty, reweighted with Huber weights ``params.iterations`` times. A sample's noise is
     ``noise_px × m_per_px`` metres (at least ``min_noise_m``), so far samples, where a pixel
-    covers more road, count less; samples not ``measured`` get ``inferred_weight``.
+    covers more road, count less; samples not ``measured`` get ``inferred_weight``, and those
+    before the first measured one (the head) ``head_weight``.
 
     Parameters
     ----------
@@ -301,7 +309,11 @@ def path_kinematics(
     else:
         sig = np.maximum(np.where(np.isfinite(mpp[idx]), mpp[idx] * p.noise_px, 0.0),
                          p.min_noise_m)  # fmt: skip
-        w0 = np.where(meas[idx], 1.0, p.inferred_weight) / sig**2
+        mv = meas[idx]
+        w0 = np.where(mv, 1.0, p.inferred_weight)
+        if mv.any():
+            w0[: int(np.argmax(mv))] = p.head_weight  # the head, before the first measurement
+        w0 = w0 / sig**2
         band = _jerk_band(tv) / p.jerk_psd
         w = w0
         z = Dv

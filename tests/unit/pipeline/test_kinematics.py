@@ -67,6 +67,31 @@ def test_inferred_samples_weigh_little() -> None:
     assert np.median(np.abs(flagged - 12.0)) < 0.05
 
 
+def test_a_head_extrapolated_at_constant_speed_takes_the_measured_acceleration() -> None:
+    # a car accelerating away from a queue, first measured 2 s after it entered; the engine's
+    # head goes back to the entry at the first measured speed
+    t = np.arange(180) / FPS
+    truth_v = 2.0 + 1.5 * t
+    d = 2.0 * t + 0.75 * t**2
+    first = np.flatnonzero(t >= 2.0)[0]
+    d_head = d[first] - truth_v[first] * (t[first] - t[:first])
+    d = np.concatenate([d_head, d[first:]])
+    measured = t >= 2.0
+    mpp = np.full(t.size, 0.1)
+    head = ~measured
+    v = path_kinematics(t, d, mpp, measured=measured)["speed_mps"]
+    as_inferred = path_kinematics(
+        t, d, mpp, measured=measured, params=KinematicsParams(head_weight=0.05)
+    )["speed_mps"]
+    err = np.median(np.abs(v[head] - truth_v[head]) / truth_v[head])
+    err_inferred = np.median(np.abs(as_inferred[head] - truth_v[head]) / truth_v[head])
+    assert err < 0.05
+    assert err < 0.25 * err_inferred
+    # the measured part is unchanged
+    ok = t > 2.5
+    np.testing.assert_allclose(v[ok][:-3], truth_v[ok][:-3], rtol=0.02)
+
+
 def test_dropped_frames_and_nan_rows() -> None:
     t = np.arange(200) / FPS
     d = 9.0 * t
