@@ -548,7 +548,7 @@ def bench_chain(folder: Path) -> None:
                     time_s=a[:, 1], s_px=a[:, 2], u=a[:, 3], v=a[:, 4])
         for (vid, sl), a in truth.items()
     ]  # fmt: skip
-    _georeference(perfect, _parse_calibration(cal), sls)
+    _georeference(perfect, _parse_calibration(cal), sls, lead_px=0.0)  # true edges
     per_fm: list[float] = []
     for tr, a in zip(perfect, truth.values(), strict=True):
         t = a[:, 1]

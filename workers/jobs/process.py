@@ -357,22 +357,29 @@ def _parse_calibration(calibration: dict[str, Any]) -> Calibration:
 
 
 def _georeference(
-    tracks: list[TrackResult], camera: Calibration, scanlines: list[Scanline]
+    tracks: list[TrackResult],
+    camera: Calibration,
+    scanlines: list[Scanline],
+    lead_px: float | None = None,
 ) -> None:
     """World columns per track: the ground front point under a nominal vehicle profile.
 
-    The tracked ``s_px`` is the strand's leading image edge; :class:`FrontModel` turns it into
-    the vehicle's ground front point (removing the roof parallax of receding vehicles). Where
-    a scanline's model cannot be built (it barely meets the ground), the front pixel's own
-    ray is used.
+    The tracked ``s_px`` is the strand's leading image edge, ``lead_px`` ahead of it (the
+    engine's :data:`pipeline.strands.FRONT_LEAD_PX` by default; 0 for true edges);
+    :class:`FrontModel` turns it into the vehicle's ground front point (removing the roof
+    parallax of receding vehicles). Where a scanline's model cannot be built (it barely meets
+    the ground), the front pixel's own ray is used.
     """
     from pipeline import georef
     from pipeline.silhouette import FrontModel
+    from pipeline.strands import FRONT_LEAD_PX
+
+    lead = FRONT_LEAD_PX if lead_px is None else lead_px
 
     units_per_m = 1.0 / georef.metres_per_unit(camera.crs)
     used = {t.scanline_id for t in tracks}
     models = {
-        s.id: FrontModel(camera, s.points, units_per_m=units_per_m)
+        s.id: FrontModel(camera, s.points, units_per_m=units_per_m, lead_px=lead)
         for s in scanlines
         if s.id in used
     }

@@ -125,6 +125,10 @@ class FrontModel:
     box : VehicleBox, optional
     units_per_m : float
         CRS units per metre (1 for metres, 1/0.3048006 for US survey feet).
+    lead_px : float
+        How far the ``s_px`` given lie ahead of the leading image edge (pixels of arclength;
+        :data:`pipeline.strands.FRONT_LEAD_PX` for the engine's fronts, 0 for true edges).
+        It is taken off every ``s_px`` before the model is read.
 
     Attributes
     ----------
@@ -139,9 +143,11 @@ class FrontModel:
         points: npt.ArrayLike,
         box: VehicleBox | None = None,
         units_per_m: float = 1.0,
+        lead_px: float = 0.0,
     ) -> None:
         box = box or VehicleBox()
         self.units_per_m = units_per_m
+        self.lead_px = float(lead_px)
         pts = np.asarray(points, dtype=np.float64)
         d = np.diff(pts, axis=0)
         seg_len = np.hypot(d[:, 0], d[:, 1])
@@ -222,7 +228,7 @@ class FrontModel:
             NaN rows when the model is not :attr:`valid` or ``s_px`` is NaN. Values beyond
             the modelled range are clamped to its ends.
         """
-        s = np.asarray(s_px, dtype=np.float64).ravel()
+        s = np.asarray(s_px, dtype=np.float64).ravel() - self.lead_px
         if not self.valid:
             return np.full((s.size, 3), np.nan)
         dd = np.interp(s, self.s_lead, self.d)
@@ -236,7 +242,7 @@ class FrontModel:
         Zero at the scanline's first point (negative before it); the same clamping and NaN
         rules as :meth:`ground_front`. Its time derivative is the vehicle's speed.
         """
-        s = np.asarray(s_px, dtype=np.float64).ravel()
+        s = np.asarray(s_px, dtype=np.float64).ravel() - self.lead_px
         if not self.valid:
             return np.full(s.size, np.nan)
         out = np.interp(s, self.s_lead, self.d) / self.units_per_m
@@ -249,7 +255,7 @@ class FrontModel:
         Taken over ±1 px, so that the model's steps (a leading edge that holds while the
         ground front moves on) do not show. NaN when the model is not :attr:`valid`.
         """
-        s = np.asarray(s_px, dtype=np.float64).ravel()
+        s = np.asarray(s_px, dtype=np.float64).ravel() - self.lead_px
         if not self.valid:
             return np.full(s.size, np.nan)
         d = np.interp(s + 1.0, self.s_lead, self.d) - np.interp(s - 1.0, self.s_lead, self.d)

@@ -70,6 +70,15 @@ def time_difference(g: U8, dt: int = 2, thrld: int = 10) -> B:
     return out
 
 
+#: How far (pixels along the scanline) a front measured on the fused mask lies ahead of the
+#: vehicle's leading image edge: :func:`fuse` joins Canny edges dilated by a row within two
+#: rows of the colour/motion seed, and an edge pixel lies on the road side of the boundary
+#: as often as not. Measured on generated scenes against the truth's rendered leading edge
+#: (bench/README.md §6): +2.0 px for standing fronts, +2.8 to +3.6 px for moving ones. The
+#: georeferencing takes it off (:class:`pipeline.silhouette.FrontModel`, ``lead_px``).
+FRONT_LEAD_PX = 2.5
+
+
 def fuse(
     colour: B,
     motion: B,

@@ -171,3 +171,23 @@ def test_metres_per_pixel_grow_with_distance() -> None:
     X = fm.ground_front(np.r_[s - 1.0, s + 1.0])
     step = np.linalg.norm(X[s.size:, :2] - X[: s.size, :2], axis=1) / 2.0
     assert mpp == pytest.approx(step, rel=1e-6)
+
+
+def test_a_measured_front_ahead_of_the_edge_is_taken_back() -> None:
+    # the engine's fronts lie FRONT_LEAD_PX ahead of the leading image edge: a model told so
+    # reads them as the edge itself, and a constant offset in pixels no longer grows in metres
+    from pipeline.strands import FRONT_LEAD_PX
+
+    cam = _camera()
+    poly = _polyline(cam, 0.0, 45.0)
+    exact = FrontModel(cam, poly)
+    led = FrontModel(cam, poly, lead_px=FRONT_LEAD_PX)
+    box = VehicleBox()
+    edges = np.array([_leading_edge(cam, poly, y, 1.0, box) for y in (12.0, 20.0, 30.0)])
+    measured = edges + FRONT_LEAD_PX
+    np.testing.assert_allclose(led.path_distance(measured), exact.path_distance(edges))
+    np.testing.assert_allclose(led.ground_front(measured), exact.ground_front(edges))
+    np.testing.assert_allclose(led.metres_per_px(measured), exact.metres_per_px(edges))
+    # without it, the offset is worth more road the farther the car is (a speed bias)
+    over = exact.path_distance(measured) - exact.path_distance(edges)
+    assert np.all(over > 0) and over[-1] > over[0]
