@@ -28,9 +28,12 @@ import tempfile
 import time
 from collections import Counter
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from bench_calibration import ChainMatch
 
 HELD_OUT = (7001, 7002, 7003)
 
@@ -165,16 +168,18 @@ SAMPLE_KINDS = (
 )
 
 
-def speed_samples(scene: Path, matches: list[Any]) -> dict[tuple[str, str], list[float]]:
+def speed_samples(
+    where: dict[str, str], matches: list[ChainMatch]
+) -> dict[tuple[str, str], list[float]]:
     """Relative speed errors (%) of matched tracks' samples by (direction, sample kind).
 
-    ``matches`` come from :func:`bench_calibration.chain_matches`. A measured sample is *off
+    ``where`` is :func:`scanline_directions` of the scene, ``matches`` come from
+    :func:`bench_calibration.chain_matches`. A measured sample is *off
     its vehicle* when its front is more than ``ON_VEHICLE_PX`` from the truth's: the tracker
     followed something else there, whatever the speed estimator does.
     """
     from bench_calibration import ON_VEHICLE_PX
 
-    where = scanline_directions(scene)
     out: dict[tuple[str, str], list[float]] = {}
     names = {"head": SAMPLE_KINDS[2], "gap": SAMPLE_KINDS[3], "tail": SAMPLE_KINDS[4]}
     for m in matches:
@@ -190,15 +195,13 @@ def speed_samples(scene: Path, matches: list[Any]) -> dict[tuple[str, str], list
     return out
 
 
-def event_directions(scene: Path, events_csv: Path) -> list[tuple[str, str, str]]:
+def event_directions(where: dict[str, str], events_csv: Path) -> list[tuple[str, str, str]]:
     """(direction, kind, outcome) of every truth event of one scene.
 
-    A scanline's traffic drives towards the camera when its first point lies farther from the
-    camera's foot on the ground than its last point (the scene's true camera). On a high pole
-    at an intersection those are the approaches, whose entries are far away and whose queues
-    wait in the far field.
+    ``where`` is :func:`scanline_directions` of the scene. On a high pole at an intersection
+    the scanlines whose traffic drives towards the camera are the approaches, whose entries
+    are far away and whose queues wait in the far field.
     """
-    where = scanline_directions(scene)
     with events_csv.open(newline="") as fh:
         return [
             (where.get(r["scanline_id"], DIRECTION_CLASSES[2]), r["kind"], r["outcome"])
@@ -354,14 +357,15 @@ def main() -> int:
         by_speed.update(event_speeds(scene, scene / "events.csv"))
         by_passage.update(event_passages(scene, scene / "events.csv"))
         by_res.update(event_resolutions(scene, scene / "events.csv"))
-        by_dir.update(event_directions(scene, scene / "events.csv"))
+        where = scanline_directions(scene)
+        by_dir.update(event_directions(where, scene / "events.csv"))
         visible.update(hidden_end_events(scene / "run" / "summary.json", scene / "events.csv"))
         budget.update(
             loss_budget(scene, scene / "run" / "trajectories.csv", scene / "events.csv", total)
         )
         matches = chain_matches(scene, scene / "run" / "trajectories.csv")
         per_track, per_track_measured = match_errors(matches)
-        for key, errs in speed_samples(scene, matches).items():
+        for key, errs in speed_samples(where, matches).items():
             samples.setdefault(key, []).extend(errs)
         chain += per_track
         chain_measured += per_track_measured

@@ -25,6 +25,7 @@ from pipeline.config import EngineParams
 from pipeline.engine import EngineTrack, ScanlineEngine
 from pipeline.errors import CalibrationError, ScanlineError, SimtError
 from pipeline.scanline import Scanline
+from pipeline.strands import FRONT_LEAD_PX
 
 if TYPE_CHECKING:
     from pipeline.calibration.model import Calibration
@@ -360,7 +361,7 @@ def _georeference(
     tracks: list[TrackResult],
     camera: Calibration,
     scanlines: list[Scanline],
-    lead_px: float | None = None,
+    lead_px: float = FRONT_LEAD_PX,
 ) -> None:
     """World columns per track: the ground front point under a nominal vehicle profile.
 
@@ -372,14 +373,11 @@ def _georeference(
     """
     from pipeline import georef
     from pipeline.silhouette import FrontModel
-    from pipeline.strands import FRONT_LEAD_PX
-
-    lead = FRONT_LEAD_PX if lead_px is None else lead_px
 
     units_per_m = 1.0 / georef.metres_per_unit(camera.crs)
     used = {t.scanline_id for t in tracks}
     models = {
-        s.id: FrontModel(camera, s.points, units_per_m=units_per_m, lead_px=lead)
+        s.id: FrontModel(camera, s.points, units_per_m=units_per_m, lead_px=lead_px)
         for s in scanlines
         if s.id in used
     }
