@@ -368,22 +368,29 @@ def _georeference(
     The tracked ``s_px`` is the strand's leading image edge, ``lead_px`` ahead of it (the
     engine's :data:`pipeline.strands.FRONT_LEAD_PX` by default; 0 for true edges);
     :class:`FrontModel` turns it into the vehicle's ground front point (removing the roof
-    parallax of receding vehicles). Where a scanline's model cannot be built (it barely meets
-    the ground), the front pixel's own ray is used.
+    parallax of receding vehicles), under the vehicle profile of
+    :data:`~pipeline.silhouette.VEHICLE_PROFILES` that :func:`choose_profile` fits to the
+    track's two edges (a van's roof is higher than a sedan's, and its parallax larger).
+    Where a scanline's model cannot be built (it barely meets the ground), the front pixel's
+    own ray is used.
     """
     from pipeline import georef
-    from pipeline.silhouette import FrontModel
+    from pipeline.silhouette import VEHICLE_PROFILES, FrontModel, choose_profile
 
     units_per_m = 1.0 / georef.metres_per_unit(camera.crs)
     used = {t.scanline_id for t in tracks}
     models = {
-        s.id: FrontModel(camera, s.points, units_per_m=units_per_m, lead_px=lead_px)
+        s.id: [FrontModel(camera, s.points, box=box, units_per_m=units_per_m, lead_px=lead_px)
+               for box in VEHICLE_PROFILES.values()]
         for s in scanlines
         if s.id in used
-    }
+    }  # fmt: skip
     for t in tracks:
         try:
-            fm = models.get(t.scanline_id)
+            bank = models.get(t.scanline_id)
+            fm = None
+            if bank:
+                fm = bank[choose_profile(bank, t.s_px, t.rear_s_px, t.measured)]
             X = mpp = path = None
             if fm is not None and fm.valid:
                 X = fm.ground_front(t.s_px)

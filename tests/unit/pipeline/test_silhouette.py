@@ -8,7 +8,7 @@ import pytest
 
 from pipeline.calibration.synthetic import make_camera
 from pipeline.georef import georeference_points, georeference_track
-from pipeline.silhouette import FrontModel, VehicleBox
+from pipeline.silhouette import VEHICLE_PROFILES, FrontModel, VehicleBox, choose_profile
 from pipeline.trajectory import reject_leaps
 
 
@@ -26,12 +26,18 @@ def _polyline(cam, y0: float, y1: float) -> np.ndarray:  # type: ignore[no-untyp
 def _leading_edge(cam, poly: np.ndarray, front_y: float, heading: float,  # type: ignore[no-untyped-def]
                   box: VehicleBox) -> float:
     """Brute force: farthest of dense polyline samples inside any projected box of the car."""
+    return _edges(cam, poly, front_y, heading, box)[1]
+
+
+def _edges(cam, poly: np.ndarray, front_y: float, heading: float,  # type: ignore[no-untyped-def]
+           box: VehicleBox) -> tuple[float, float]:
+    """Brute force: nearest and farthest dense polyline samples inside the car's image."""
     seg = np.diff(poly, axis=0)
     lens = np.hypot(seg[:, 0], seg[:, 1])
     s = np.arange(0.0, lens.sum(), 0.05)
     s0 = np.r_[0.0, np.cumsum(lens)]
     uv = np.column_stack([np.interp(s, s0, poly[:, 0]), np.interp(s, s0, poly[:, 1])])
-    best = np.nan
+    best = first = np.nan
     for b0, b0_top, b1, hw, z0, z1 in box.boxes():
         c = []
         for bb, bt in ((b0, b0_top), (b1, b1)):
@@ -43,7 +49,8 @@ def _leading_edge(cam, poly: np.ndarray, front_y: float, heading: float,  # type
         inside = [cv2.pointPolygonTest(hull, (float(a), float(b)), False) >= 0 for a, b in uv]
         if any(inside):
             best = np.nanmax([best, s[np.flatnonzero(inside)[-1]]])
-    return float(best)
+            first = np.nanmin([first, s[np.flatnonzero(inside)[0]]])
+    return float(first), float(best)
 
 
 @pytest.mark.parametrize("k1", [0.0, -0.12, -0.3])
@@ -191,3 +198,50 @@ def test_a_measured_front_ahead_of_the_edge_is_taken_back() -> None:
     # without it, the offset is worth more road the farther the car is (a speed bias)
     over = exact.path_distance(measured) - exact.path_distance(edges)
     assert np.all(over > 0) and over[-1] > over[0]
+
+
+def _low_camera():  # type: ignore[no-untyped-def]
+    # a shallow view (the optical axis 25° below the horizon from 11 m): the parallax of a
+    # roof grows with its height, and a van's differs from a sedan's by several per cent
+    return make_camera(f=800.0, size=(1280, 720), yaw=0.0, tilt=65.0, height=11.0,
+                       centre_xy=(0.0, -20.0))
+
+
+@pytest.mark.parametrize("direction", [1.0, -1.0])
+def test_trailing_edge_gives_the_front_of_a_vehicle_of_the_models_size(direction: float) -> None:
+    cam = _low_camera()
+    poly = _polyline(cam, 0.0, 50.0) if direction > 0 else _polyline(cam, 50.0, 0.0)
+    van = VEHICLE_PROFILES["van"]
+    fm = FrontModel(cam, poly, van)
+    # an approaching van's trailing edge is its roof's rear, beyond the first point at first
+    for d in (12.0, 25.0, 38.0) if direction > 0 else (30.0, 38.0, 45.0):
+        y = d if direction > 0 else 50.0 - d
+        trail, _ = _edges(cam, poly, y, direction, van)
+        assert fm.rear_path_distance([trail])[0] == pytest.approx(d, abs=0.1)
+    # a rear at the first point is the strand cut there: no reading
+    assert np.isnan(fm.rear_path_distance([0.0])[0])
+
+
+@pytest.mark.parametrize("kind", ["sedan", "suv", "van", "truck"])
+def test_the_profile_is_chosen_from_both_edges_and_the_speed_follows(kind: str) -> None:
+    cam = _low_camera()
+    poly = _polyline(cam, 0.0, 60.0)  # receding
+    bank = [FrontModel(cam, poly, box) for box in VEHICLE_PROFILES.values()]
+    box = VEHICLE_PROFILES[kind]
+    rng = np.random.default_rng(3)
+    t = np.arange(0.0, 3.0, 0.1)
+    ys = 15.0 + 10.0 * t  # 10 m/s
+    trail, lead = np.array([_edges(cam, poly, y, 1.0, box) for y in ys]).T
+    lead = lead + rng.normal(0.0, 0.3, lead.size)
+    trail = trail + rng.normal(0.0, 0.3, trail.size)
+    names = list(VEHICLE_PROFILES)
+    k = choose_profile(bank, lead, trail, min_samples=20)
+    assert names[k] == kind
+    speed = np.gradient(bank[k].path_distance(lead), t)
+    assert abs(np.median(speed) / 10.0 - 1.0) < 0.01
+    if kind in ("van", "truck"):  # under the sedan's profile the roof's parallax shows
+        sedan = np.gradient(bank[0].path_distance(lead), t)
+        assert np.median(sedan) / 10.0 - 1.0 > 0.03
+    # without a usable rear, or too short a drive, the nominal profile
+    assert choose_profile(bank, lead, np.full(lead.size, np.nan)) == 0
+    assert choose_profile(bank, lead[:20], trail[:20], min_samples=20, min_range_m=25.0) == 0
