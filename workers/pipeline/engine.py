@@ -130,6 +130,9 @@ class _Lane:
     moving: int = 0
     #: ground distance (metres) of each pixel from the first one, when calibrated
     ground_m: F64 | None = None
+    #: per window (first frame, end frame, rows): the rows rebuilt from their neighbours
+    #: (an occluder filled, static noise replaced), where a front is not measured itself
+    rebuilt: list[tuple[int, int, npt.NDArray[np.bool_]]] = field(default_factory=list)
 
 
 class ScanlineEngine:
@@ -328,6 +331,7 @@ class ScanlineEngine:
             if level is None:
                 level = histogram_valleys(row_histograms(g, 4), p.bg_valley_frac, 1, 1)[0]
             g = apply_offsets(g, illumination_offsets(g, level))
+        rebuilt: npt.NDArray[np.bool_] | None = None
         # blind spots: rows hidden by a static occluder (pole, mast arm) cut every strand
         if p.occluder_fill:
             widest = max(p.occluder_max_rows, round(p.occluder_max_frac * ln.length))
@@ -344,16 +348,20 @@ class ScanlineEngine:
                 g = fill_rows(g, occ)
                 if c is not None:
                     c = fill_rows(c, occ)
+                rebuilt = occ.copy()
         # Algorithm 1: static noise
         edges, edges_d = canny_both(g, p.canny_low, p.canny_high)
         noise = static_noise_rows(
             edges_d, ln.stats, core, decay_noise, p.noise_threshold, p.noise_horizon_s * fps
         )
         if noise.any():
+            rebuilt = noise.copy() if rebuilt is None else rebuilt | noise
             g = replace_rows(g, noise, p.noise_knn, p.noise_max_gap_rows)
             edges[noise] = 0
             if c is not None:
                 c = replace_rows(c, noise, p.noise_knn, p.noise_max_gap_rows)
+        if rebuilt is not None:
+            ln.rebuilt.append((win.core_start, win.core_start + n_core, rebuilt))
         # Algorithm 3: row histograms over a long horizon
         gc = g[:, core]
         wts = (
@@ -541,6 +549,10 @@ class ScanlineEngine:
                 )
             ]  # fmt: skip
         out = [_cleaned(t, lanes[t.scanline_id], self.fps) for t in out]
+        out = [
+            unmeasured_rebuilt(t, lanes[t.scanline_id].rebuilt, lanes[t.scanline_id].length)
+            for t in out
+        ]
         order = {ln.sl.id: i for i, ln in enumerate(self._lanes)}
         out.sort(key=lambda t: (order[t.scanline_id], int(t.frames[0])))
         return out
@@ -1192,6 +1204,31 @@ def _cleaned(t: EngineTrack, ln: _Lane, fps: float) -> EngineTrack:
         return t
     s, u, v = _on_lane(rows, ln)
     return replace(t, rows=rows, s_px=s, u=u, v=v, rear_s_px=np.minimum(t.rear_s_px, s))
+
+
+def unmeasured_rebuilt(
+    t: EngineTrack, rebuilt: list[tuple[int, int, npt.NDArray[np.bool_]]], length: int
+) -> EngineTrack:
+    """The track with its fronts in rebuilt rows not measured.
+
+    ``rebuilt`` holds, per analysis window, its first and end frame and which of the
+    scanline's ``length`` rows were rebuilt from their neighbours there.
+
+    Such a row shows its neighbours (an occluder's rows filled, static noise replaced), so a
+    front there says only that the vehicle is somewhere across them: a strand crosses a
+    filled block at once, and its front holds at the block's end while the vehicle drives
+    through. Only ``det`` changes (the speeds' weights); the positions stay.
+    """
+    if not rebuilt or t.det.size != t.frames.size:
+        return t
+    hit = np.zeros(t.frames.size, dtype=bool)
+    rows = np.clip(np.rint(t.rows), 0, length - 1).astype(np.int64)
+    for f0, f1, mask in rebuilt:
+        sel = (t.frames >= f0) & (t.frames < f1)
+        hit[sel] = mask[rows[sel]]
+    if not (hit & t.det).any():
+        return t
+    return replace(t, det=t.det & ~hit)
 
 
 def _on_lane(rows: F64, ln: _Lane) -> tuple[F64, F64, F64]:

@@ -6,7 +6,13 @@ from dataclasses import replace
 
 import numpy as np
 
-from pipeline.engine import EngineTrack, deduplicate, merge_inner_edges, runs_reaching
+from pipeline.engine import (
+    EngineTrack,
+    deduplicate,
+    merge_inner_edges,
+    runs_reaching,
+    unmeasured_rebuilt,
+)
 from pipeline.preprocess import fill_rows, occluded_rows
 from pipeline.strands import column_runs
 from pipeline.trajectory import RawTrack, join_fragments
@@ -54,6 +60,21 @@ def test_occluder_rows_are_found_and_bridged() -> None:
     wide = g.copy()
     wide[60:140] = 60
     assert not occluded_rows(wide, slice(0, T), 2, 10, 16)[60:140].any()
+
+
+def test_fronts_in_rebuilt_rows_are_not_measurements() -> None:
+    """Across a filled blind spot a front holds, then leaps: those samples are not measured."""
+    rows = np.concatenate([np.arange(0.0, 100.0, 2.0), np.full(10, 108.0), np.arange(110.0, 190.0, 2.0)])
+    t = replace(_track("A", 0, rows, rows, rows), det=np.ones(rows.size, dtype=bool))
+    occ = np.zeros(200, dtype=bool)
+    occ[100:109] = True
+    out = unmeasured_rebuilt(t, [(0, 1000, occ)], 200)
+    assert np.array_equal(out.det, ~occ[rows.astype(int)])
+    assert not out.det[50:60].any() and out.det[:50].all() and out.det[60:].all()
+    assert np.array_equal(out.rows, t.rows) and np.array_equal(out.s_px, t.s_px)
+    # rows rebuilt only in another window, or nothing rebuilt: the track as it was
+    assert unmeasured_rebuilt(t, [(1000, 2000, occ)], 200).det.all()
+    assert unmeasured_rebuilt(t, [], 200) is t
 
 
 def _traffic(L: int, T: int, seed: int) -> np.ndarray:
