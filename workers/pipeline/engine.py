@@ -59,7 +59,7 @@ from pipeline.strands import (
     shadow_fringes,
     time_difference,
 )
-from pipeline.trajectory import Tracker, clean_fronts, keep_track, road_position, smooth_track
+from pipeline.trajectory import Tracker, clean_track, keep_track, road_position, smooth_track
 
 F64 = npt.NDArray[np.float64]
 I64 = npt.NDArray[np.int64]
@@ -1199,11 +1199,13 @@ def passes_through(
 
 def _cleaned(t: EngineTrack, ln: _Lane, fps: float) -> EngineTrack:
     """The track's output positions from :func:`pipeline.trajectory.clean_fronts`."""
-    rows = clean_fronts(t.frames, t.rows, t.det, fps)
+    rows, det = clean_track(t.frames, t.rows, t.det, fps)
     if rows is t.rows or np.array_equal(rows, t.rows):
         return t
     s, u, v = _on_lane(rows, ln)
-    return replace(t, rows=rows, s_px=s, u=u, v=v, rear_s_px=np.minimum(t.rear_s_px, s))
+    return replace(
+        t, rows=rows, s_px=s, u=u, v=v, rear_s_px=np.minimum(t.rear_s_px, s), det=det
+    )
 
 
 def unmeasured_rebuilt(

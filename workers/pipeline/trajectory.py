@@ -954,8 +954,18 @@ def reject_leaps(
 
 
 def _accepted_before(reject: list[bool], k: int, count: int = 10) -> list[int]:
-    """Indices of the accepted measurements among the ``count`` before ``k``."""
-    return [q for q in range(max(0, k - count), k) if not reject[q]]
+    """Indices of the last ``count`` accepted measurements before ``k`` (in order).
+
+    Rejected ones are skipped, not counted: right after a rejected leap the measurements
+    before it still tell the vehicle's speed.
+    """
+    out: list[int] = []
+    q = k - 1
+    while q >= 0 and len(out) < count:
+        if not reject[q]:
+            out.append(q)
+        q -= 1
+    return out[::-1]
 
 
 def _speed(f: list[float], y: list[float], acc: list[int]) -> float:
@@ -1002,10 +1012,18 @@ def clean_fronts(frames: I64, rows: F64, det: npt.NDArray[np.bool_], fps: float)
     Applied to the monotone rows of a track once counting and de-duplication are done (they
     keep deciding on the rows as tracked); the result stays non-decreasing.
     """
+    return clean_track(frames, rows, det, fps)[0]
+
+
+def clean_track(
+    frames: I64, rows: F64, det: npt.NDArray[np.bool_], fps: float
+) -> tuple[F64, npt.NDArray[np.bool_]]:
+    """:func:`clean_fronts`, and which fronts are still measurements: the leapt and stalled
+    ones it replaced by a line are not."""
     if det.size != rows.size:
-        return rows
+        return rows, det
     _, d = reject_leaps(frames, rows, det, fps)
-    return np.maximum.accumulate(bridge_gaps(frames, rows, d))
+    return np.maximum.accumulate(bridge_gaps(frames, rows, d)), d
 
 
 def bridge_gaps(frames: I64, fronts: F64, det: npt.NDArray[np.bool_]) -> F64:

@@ -245,3 +245,22 @@ def test_the_profile_is_chosen_from_both_edges_and_the_speed_follows(kind: str) 
     # without a usable rear, or too short a drive, the nominal profile
     assert choose_profile(bank, lead, np.full(lead.size, np.nan)) == 0
     assert choose_profile(bank, lead[:20], trail[:20], min_samples=20, min_range_m=25.0) == 0
+
+
+def test_a_second_leap_right_after_a_rejected_one_is_found_and_neither_counts_as_measured() -> None:
+    # a vehicle at 0.7 px/frame; its front leaps onto clutter and holds, moves once, then
+    # leaps again (a strand over a mast arm's filled rows, then over a stop line)
+    from pipeline.trajectory import clean_track
+
+    frames = np.arange(0, 120)
+    truth = 0.7 * frames
+    y = truth.copy()
+    y[30:54] = 35.0
+    y[54] = 40.0
+    y[55:73] = 52.0
+    rows, det = clean_track(frames, y, np.ones(frames.size, dtype=bool), 30.0)
+    # the speed before the first leap still judges the second (not the rejected samples)
+    assert not det[30:54].any() and not det[55:73].any()
+    assert det[:30].all() and det[90:].all()
+    assert np.abs(rows - truth).max() < 2.5
+    assert np.all(np.diff(rows) >= 0)
