@@ -361,7 +361,12 @@ class ScanlineEngine:
             if c is not None:
                 c = replace_rows(c, noise, p.noise_knn, p.noise_max_gap_rows)
         if rebuilt is not None:
-            ln.rebuilt.append((win.core_start, win.core_start + n_core, rebuilt))
+            end = win.core_start + n_core
+            last = ln.rebuilt[-1] if ln.rebuilt else None
+            if last is not None and last[1] == win.core_start and np.array_equal(last[2], rebuilt):
+                ln.rebuilt[-1] = (last[0], end, last[2])  # the same rows: one entry (streams)
+            else:
+                ln.rebuilt.append((win.core_start, end, rebuilt))
         # Algorithm 3: row histograms over a long horizon
         gc = g[:, core]
         wts = (
@@ -1198,9 +1203,10 @@ def passes_through(
 
 
 def _cleaned(t: EngineTrack, ln: _Lane, fps: float) -> EngineTrack:
-    """The track's output positions from :func:`pipeline.trajectory.clean_fronts`."""
+    """The track's output positions and measurement flags from
+    :func:`pipeline.trajectory.clean_track`."""
     rows, det = clean_track(t.frames, t.rows, t.det, fps)
-    if rows is t.rows or np.array_equal(rows, t.rows):
+    if (rows is t.rows or np.array_equal(rows, t.rows)) and np.array_equal(det, t.det):
         return t
     s, u, v = _on_lane(rows, ln)
     return replace(
