@@ -54,8 +54,9 @@ class KinematicsParams:
     huber_k : float
         Residuals beyond ``huber_k`` noises get the weight ``huber_k / |r|`` (Huber).
     inferred_weight : float
-        Weight of a sample whose front was not measured (bridged or extrapolated), against
-        a measured one.
+        Weight of a sample whose front was not measured (bridged, extrapolated, in rows the
+        engine rebuilt, or replaced by its output cleaning), against a measured one: next
+        to none, so the fit bridges such stretches by the motion measured around them.
     head_weight : float
         Weight of the inferred samples *before* a track's first measured one (its head, which
         the engine extrapolates back to the entry at the first measured speed): next to none,
@@ -74,7 +75,7 @@ class KinematicsParams:
     min_noise_m: float = 0.01
     jerk_psd: float = 0.03
     huber_k: float = 1.0
-    inferred_weight: float = 0.05
+    inferred_weight: float = 0.001
     head_weight: float = 0.001
     iterations: int = 5
 

@@ -67,6 +67,27 @@ def test_inferred_samples_weigh_little() -> None:
     assert np.median(np.abs(flagged - 12.0)) < 0.05
 
 
+def test_where_an_inferred_front_lies_barely_moves_the_speeds() -> None:
+    # 2 s of a car accelerating from 4 m/s were not measured (a filled blind spot): whether
+    # those fronts hold at the block's end or follow the car, the fit bridges the stretch
+    # by the motion measured around it
+    t = np.arange(150) / FPS
+    truth = 4.0 * t + 0.5 * t**2
+    mpp = np.full(t.size, 0.5)
+    gap = (t >= 1.5) & (t < 3.5)
+    held = truth.copy()
+    held[gap] = truth[np.flatnonzero(gap)[-1] + 1]
+    spread = {}
+    for w in (KinematicsParams().inferred_weight, 0.05):
+        p = KinematicsParams(inferred_weight=w)
+        a = path_kinematics(t, truth, mpp, measured=~gap, params=p)["speed_mps"]
+        b = path_kinematics(t, held, mpp, measured=~gap, params=p)["speed_mps"]
+        spread[w] = float(np.max(np.abs(a - b)))
+    w0 = KinematicsParams().inferred_weight
+    assert spread[w0] < 0.005  # m/s
+    assert spread[w0] < 0.1 * spread[0.05]
+
+
 def test_a_head_extrapolated_at_constant_speed_takes_the_measured_acceleration() -> None:
     # a car accelerating away from a queue, first measured 2 s after it entered; the engine's
     # head goes back to the entry at the first measured speed
