@@ -388,9 +388,7 @@ def _georeference(
     for t in tracks:
         try:
             bank = models.get(t.scanline_id)
-            fm = None
-            if bank:
-                fm = bank[choose_profile(bank, t.s_px, t.rear_s_px, t.measured)]
+            fm = bank[choose_profile(bank, t.s_px, t.rear_s_px, t.measured)] if bank else None
             X = mpp = path = None
             if fm is not None and fm.valid:
                 X = fm.ground_front(t.s_px)

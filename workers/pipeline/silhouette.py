@@ -91,7 +91,6 @@ def _hull_spans(
     the polyline is clipped against them (Cyrus–Beck), all positions at once. NaN where
     the polyline misses the hull, the hull is degenerate or a corner is not finite.
     """
-    M = Q.shape[0]
     A = Q[:, _PAIRS[:, 0]]  # (M, 28, 2)
     E = Q[:, _PAIRS[:, 1]] - A
     nrm = np.stack([-E[..., 1], E[..., 0]], axis=-1)  # a normal of each pair's line
@@ -122,7 +121,7 @@ def _hull_spans(
     miss = ~ok.any(axis=1)
     entry[miss] = np.nan
     exit_[miss] = np.nan
-    return entry.reshape(M), exit_.reshape(M)
+    return entry, exit_
 
 
 def _project_checked(camera: Calibration, X: F64) -> F64:
@@ -255,6 +254,10 @@ class FrontModel:
         self.d_trail = dq[on]
         self.s_trail = trail[on] + np.arange(int(on.sum())) * 1e-9
 
+    def _edge(self, s_px: npt.ArrayLike) -> F64:
+        """The leading image edge for tracked fronts ``s_px`` (``lead_px`` taken off)."""
+        return np.asarray(s_px, dtype=np.float64).ravel() - self.lead_px
+
     def ground_front(self, s_px: npt.ArrayLike) -> F64:
         """Ground front-centre points (CRS units) for leading-edge arclengths ``s_px``.
 
@@ -264,7 +267,7 @@ class FrontModel:
             NaN rows when the model is not :attr:`valid` or ``s_px`` is NaN. Values beyond
             the modelled range are clamped to its ends.
         """
-        s = np.asarray(s_px, dtype=np.float64).ravel() - self.lead_px
+        s = self._edge(s_px)
         if not self.valid:
             return np.full((s.size, 3), np.nan)
         dd = np.interp(s, self.s_lead, self.d)
@@ -278,7 +281,7 @@ class FrontModel:
         Zero at the scanline's first point (negative before it); the same clamping and NaN
         rules as :meth:`ground_front`. Its time derivative is the vehicle's speed.
         """
-        s = np.asarray(s_px, dtype=np.float64).ravel() - self.lead_px
+        s = self._edge(s_px)
         if not self.valid:
             return np.full(s.size, np.nan)
         out = np.interp(s, self.s_lead, self.d) / self.units_per_m
@@ -309,7 +312,7 @@ class FrontModel:
         Taken over ±1 px, so that the model's steps (a leading edge that holds while the
         ground front moves on) do not show. NaN when the model is not :attr:`valid`.
         """
-        s = np.asarray(s_px, dtype=np.float64).ravel() - self.lead_px
+        s = self._edge(s_px)
         if not self.valid:
             return np.full(s.size, np.nan)
         d = np.interp(s + 1.0, self.s_lead, self.d) - np.interp(s - 1.0, self.s_lead, self.d)
