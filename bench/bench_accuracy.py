@@ -195,6 +195,26 @@ def speed_samples(
     return out
 
 
+def speed_by_resolution(
+    where: dict[str, str], matches: list[ChainMatch]
+) -> dict[tuple[str, str], list[float]]:
+    """Relative speed errors (%) of matched tracks' samples by (direction, ground resolution).
+
+    The resolution class (:data:`RESOLUTION_CLASSES`) is the road one scanline pixel covers
+    at the true front (:attr:`bench_calibration.ChainMatch.m_per_px`). Approaching vehicles
+    are first seen in the far field, where a pixel is most of a metre; that is where their
+    speeds err.
+    """
+    out: dict[tuple[str, str], list[float]] = {}
+    for m in matches:
+        rel = (m.speed_mps - m.true_mps) / m.true_mps * 100
+        direction = where.get(m.scanline_id, DIRECTION_CLASSES[2])
+        for k in range(rel.size):
+            res = next(name for top, name in RESOLUTION_CLASSES if m.m_per_px[k] < top)
+            out.setdefault((direction, res), []).append(float(rel[k]))
+    return out
+
+
 def event_directions(where: dict[str, str], events_csv: Path) -> list[tuple[str, str, str]]:
     """(direction, kind, outcome) of every truth event of one scene.
 
@@ -341,6 +361,7 @@ def main() -> int:
     chain: list[float] = []
     chain_measured: list[float] = []
     samples: dict[tuple[str, str], list[float]] = {}
+    by_res_speed: dict[tuple[str, str], list[float]] = {}
     for seed in args.seeds:
         scene = work / f"seed{seed}"
         t0 = time.perf_counter()
@@ -367,6 +388,8 @@ def main() -> int:
         per_track, per_track_measured = match_errors(matches)
         for key, errs in speed_samples(where, matches).items():
             samples.setdefault(key, []).extend(errs)
+        for key, errs in speed_by_resolution(where, matches).items():
+            by_res_speed.setdefault(key, []).extend(errs)
         chain += per_track
         chain_measured += per_track_measured
         per = json.loads((scene / "eval.json").read_text())["scanlines"]
@@ -437,6 +460,16 @@ def main() -> int:
                 "median_error_pct": float(np.median(v)),
             }
             for (d, k), v in sorted(samples.items())
+        ],
+        "speed_samples_by_resolution": [
+            {
+                "direction": d,
+                "resolution": c,
+                "samples": len(v),
+                "median_abs_error_pct": float(np.median(np.abs(v))),
+                "median_error_pct": float(np.median(v)),
+            }
+            for (d, c), v in sorted(by_res_speed.items())
         ],
         "targets": {"count_accuracy": 0.97, "time_accuracy": 0.95, "speed_error_pct": 3.0},
     }
@@ -510,6 +543,22 @@ def main() -> int:
                     r = cells[k]
                     print(
                         f"  {d:16} {k:24} {100 * r['samples'] / n_dir:5.1f} %  "
+                        f"{r['median_abs_error_pct']:6.2f} % ({r['median_error_pct']:+.2f} %)"
+                    )
+    if summary["speed_samples_by_resolution"]:
+        print(
+            "the same samples by the road a scanline pixel covers at the true front: share of "
+            "the direction's samples, median |error| (median signed error)"
+        )
+        for d in DIRECTION_CLASSES:
+            cells = {r["resolution"]: r for r in summary["speed_samples_by_resolution"]
+                     if r["direction"] == d}  # fmt: skip
+            n_dir = sum(r["samples"] for r in cells.values())
+            for _, c in RESOLUTION_CLASSES:
+                if c in cells:
+                    r = cells[c]
+                    print(
+                        f"  {d:16} {c:24} {100 * r['samples'] / n_dir:5.1f} %  "
                         f"{r['median_abs_error_pct']:6.2f} % ({r['median_error_pct']:+.2f} %)"
                     )
     if args.json:

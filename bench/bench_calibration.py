@@ -425,9 +425,11 @@ class ChainMatch:
     """One detected track matched to its truth vehicle (see :func:`chain_matches`).
 
     Per common sample with a true speed over 2 m/s: the true and the reported speed (m/s), the
-    front's error along the scanline (reported − true, px), and where the sample lies in the
+    front's error along the scanline (reported − true, px), where the sample lies in the
     track: ``"measured"``, or an inferred ``"head"`` (before the first measured sample),
-    ``"gap"`` (between measured ones) or ``"tail"`` (after the last).
+    ``"gap"`` (between measured ones) or ``"tail"`` (after the last), and the road one
+    scanline pixel covers at the true front (``m_per_px``: the truth's ground speed over its
+    speed along the scanline, so no camera model is involved).
     """
 
     scanline_id: str
@@ -435,6 +437,7 @@ class ChainMatch:
     speed_mps: np.ndarray
     ds_px: np.ndarray
     kind: np.ndarray
+    m_per_px: np.ndarray
 
 
 def chain_matches(
@@ -483,7 +486,10 @@ def chain_matches(
             kind[idx[-1] + 1 :] = "tail"
         else:
             kind[:] = "head"
-        out.append(ChainMatch(sl, vt[ok], d[ia, 2][ok], (d[ia, 1] - g[ib, 2])[ok], kind[ia][ok]))
+        px_per_s = np.abs(np.gradient(g[:, 2], g[:, 1]))[ib]
+        mpp = vt / np.maximum(px_per_s, 1e-9)
+        out.append(ChainMatch(sl, vt[ok], d[ia, 2][ok], (d[ia, 1] - g[ib, 2])[ok], kind[ia][ok],
+                              mpp[ok]))  # fmt: skip
     return out
 
 
