@@ -326,6 +326,13 @@ class EngineParams:
         description="Canny edges inside a strand are candidate fronts of a vehicle hidden in "
         "the strand of the one ahead (touching strands in dense platoons)",
     )
+    subpixel_fronts: bool = _f(
+        True,
+        description="measured fronts are moved onto the strongest grey-level edge within two "
+        "rows of the leading edge they imply, to a fraction of a pixel "
+        "(pipeline.strands.subpixel_fronts): a run end that slides by a row or two along the "
+        "far field is a speed error of several per cent",
+    )
 
     # --- adjacent-lane de-duplication ---------------------------------------------------
     dedup_enabled: bool = True

@@ -57,6 +57,7 @@ from pipeline.strands import (
     fine_strands,
     fuse,
     shadow_fringes,
+    subpixel_fronts,
     time_difference,
 )
 from pipeline.trajectory import Tracker, clean_track, keep_track, road_position, smooth_track
@@ -133,6 +134,11 @@ class _Lane:
     #: per window (first frame, end frame, rows): the rows rebuilt from their neighbours
     #: (an occluder filled, static noise replaced), where a front is not measured itself
     rebuilt: list[tuple[int, int, npt.NDArray[np.bool_]]] = field(default_factory=list)
+    #: per window, the measured fronts refined to a fraction of a pixel
+    #: (:func:`pipeline.strands.subpixel_fronts`): keys ``frame * (length + 1) + row`` and
+    #: the refined arclengths
+    subpx_keys: list[I64] = field(default_factory=list)
+    subpx_s: list[F64] = field(default_factory=list)
 
 
 class ScanlineEngine:
@@ -452,6 +458,14 @@ class ScanlineEngine:
             _, hid = self._hidden(ln)
             ln.tracker.exit_row = ln.tracker.L - 1 - p.exit_margin_px - hid
         ln.tracker.step_block(win.core_start, n_core, col, st, en, fine, up, edge_runs)
+        if p.subpixel_fronts:
+            fr, rows = ln.tracker.measured_fronts(win.core_start)
+            if fr.size:
+                s = np.interp(rows, np.arange(ln.length, dtype=np.float64), ln.arclen)
+                ref = subpixel_fronts(g0, fr - win.start, s, ln.arclen)
+                ok = np.isfinite(ref)
+                ln.subpx_keys.append(fr[ok] * (ln.length + 1) + np.rint(rows[ok]).astype(np.int64))
+                ln.subpx_s.append(ref[ok])
 
     # ------------------------------------------------------------------------------------
     def finish(self) -> list[EngineTrack]:
@@ -558,6 +572,9 @@ class ScanlineEngine:
             unmeasured_rebuilt(t, lanes[t.scanline_id].rebuilt, lanes[t.scanline_id].length)
             for t in out
         ]
+        if p.subpixel_fronts:
+            refined = {ln.sl.id: _refined_fronts(ln) for ln in self._lanes}
+            out = [_subpixel(t, lanes[t.scanline_id], *refined[t.scanline_id]) for t in out]
         order = {ln.sl.id: i for i, ln in enumerate(self._lanes)}
         out.sort(key=lambda t: (order[t.scanline_id], int(t.frames[0])))
         return out
@@ -1212,6 +1229,38 @@ def _cleaned(t: EngineTrack, ln: _Lane, fps: float) -> EngineTrack:
     return replace(
         t, rows=rows, s_px=s, u=u, v=v, rear_s_px=np.minimum(t.rear_s_px, s), det=det
     )
+
+
+def _refined_fronts(ln: _Lane) -> tuple[I64, F64]:
+    """The lane's refined fronts, sorted by key (see :attr:`_Lane.subpx_keys`)."""
+    if not ln.subpx_keys:
+        return np.zeros(0, dtype=np.int64), np.zeros(0)
+    keys = np.concatenate(ln.subpx_keys)
+    vals = np.concatenate(ln.subpx_s)
+    order = np.argsort(keys, kind="stable")
+    return keys[order], vals[order]
+
+
+def _subpixel(t: EngineTrack, ln: _Lane, keys: I64, vals: F64) -> EngineTrack:
+    """The track with its measured fronts at their sub-pixel edges.
+
+    A measured front takes the refined position of the same frame and row, when the engine
+    refined one there (:func:`pipeline.strands.subpixel_fronts`, while the window's STmap was
+    at hand); the fronts stay non-decreasing.
+    """
+    if keys.size == 0 or t.det.size != t.frames.size or not t.det.any():
+        return t
+    k = t.frames * (ln.length + 1) + np.rint(t.rows).astype(np.int64)
+    pos = np.minimum(np.searchsorted(keys, k), keys.size - 1)
+    hit = t.det & (keys[pos] == k)
+    if not hit.any():
+        return t
+    s = t.s_px.copy()
+    s[hit] = vals[pos[hit]]
+    s = np.maximum.accumulate(s)
+    rows = np.interp(s, ln.arclen, np.arange(ln.length, dtype=np.float64))
+    s, u, v = _on_lane(rows, ln)
+    return replace(t, rows=rows, s_px=s, u=u, v=v, rear_s_px=np.minimum(t.rear_s_px, s))
 
 
 def unmeasured_rebuilt(

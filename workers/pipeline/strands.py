@@ -345,3 +345,97 @@ def column_runs(mask: U8 | B, min_len: int = 1) -> tuple[I64, I64, I64]:
         ok = end - start + 1 >= min_len
         col, start, end = col[ok], start[ok], end[ok]
     return col, start, end
+
+
+#: :func:`subpixel_fronts`: the Gaussian that smooths a grey profile before its gradient is
+#: taken (rows), and how far beyond the searched rows the profile is read for it
+_SUBPX_SIGMA = 1.0
+_SUBPX_PAD = 3
+
+
+def _gauss_kernel(sigma: float) -> npt.NDArray[np.float64]:
+    radius = int(4.0 * sigma + 0.5)
+    x = np.arange(-radius, radius + 1, dtype=np.float64)
+    k = np.exp(-0.5 * (x / sigma) ** 2)
+    return np.asarray(k / k.sum(), dtype=np.float64)
+
+
+def subpixel_fronts(
+    grey: U8,
+    cols: I64,
+    s_px: npt.NDArray[np.float64],
+    arclen: npt.NDArray[np.float64],
+    lead_px: float = FRONT_LEAD_PX,
+    halfwidth: int = 2,
+    min_grad: float = 4.0,
+) -> npt.NDArray[np.float64]:
+    """Fronts moved onto the strongest grey-level edge next to them, to a fraction of a pixel.
+
+    A front read off the fused mask is the end of a run: a whole row, and where in the blur
+    of the vehicle's boundary the mask ends depends on the threshold, the paint and the size
+    of the vehicle, which change along the scanline. In the far field, where a row covers
+    half a metre of road or more, a run end that slides by two rows as a vehicle approaches
+    is a speed error of several per cent. The boundary itself is where the grey level changes
+    fastest: for each front, the grey profile of its column is smoothed (a Gaussian of one
+    row), its gradient taken, and the largest gradient within ``halfwidth`` rows of the
+    leading edge the front implies (``lead_px`` behind it, as
+    :class:`pipeline.silhouette.FrontModel` reads it) is located by a parabola through it and
+    its neighbours. The front is put ``lead_px`` ahead of that edge again, so that what reads
+    the fronts is unchanged.
+
+    Parameters
+    ----------
+    grey : ndarray of uint8, shape (L, F)
+        The STmap as sampled (rows along the scanline, columns frames).
+    cols : ndarray of int64, shape (K,)
+        Column of each front in ``grey``.
+    s_px : ndarray of float64, shape (K,)
+        Fronts (arclength, pixels).
+    arclen : ndarray of float64, shape (L,)
+        Arclength of each row.
+    lead_px : float
+    halfwidth : int
+        Rows searched on either side of the implied edge.
+    min_grad : float
+        Grey levels per row the smoothed edge must reach; weaker ones leave the front as it
+        was.
+
+    Returns
+    -------
+    ndarray of float64, shape (K,)
+        The refined fronts; NaN where the front stays as it was (no edge strong enough, too
+        close to either end of the scanline).
+    """
+    n_rows = grey.shape[0]
+    out = np.full(s_px.shape, np.nan)
+    if s_px.size == 0 or n_rows < 2:
+        return out
+    idx = np.arange(n_rows, dtype=np.float64)
+    edge = np.interp(s_px - lead_px, arclen, idx)
+    r0 = np.rint(edge).astype(np.int64)
+    w = halfwidth + _SUBPX_PAD
+    ok = (r0 - w >= 1) & (r0 + w + 1 < n_rows - 1) & (cols >= 0) & (cols < grey.shape[1])
+    if not ok.any():
+        return out
+    k = np.flatnonzero(ok)
+    offs = np.arange(-w, w + 1)
+    seg = grey[r0[k, None] + offs[None, :], cols[k, None]].astype(np.float64)
+    kern = _gauss_kernel(_SUBPX_SIGMA)
+    rad = kern.size // 2
+    padded = np.pad(seg, ((0, 0), (rad, rad)), mode="symmetric")
+    sm = np.zeros_like(seg)
+    for j, c in enumerate(kern):
+        sm += c * padded[:, j : j + seg.shape[1]]
+    g = np.abs(np.gradient(sm, axis=1))
+    inner = np.arange(_SUBPX_PAD, _SUBPX_PAD + 2 * halfwidth + 1)
+    j = inner[np.argmax(g[:, inner], axis=1)]
+    rows_k = np.arange(k.size)
+    gj = g[rows_k, j]
+    gm, gp = g[rows_k, j - 1], g[rows_k, j + 1]
+    den = gm - 2.0 * gj + gp
+    safe = np.where(den < 0, den, -1.0)
+    off = np.where(den < 0, np.clip(0.5 * (gm - gp) / safe, -0.5, 0.5), 0.0)
+    row = (r0[k] - w + j).astype(np.float64) + off
+    strong = gj >= min_grad
+    out[k[strong]] = np.interp(row[strong], idx, arclen) + lead_px
+    return out

@@ -152,6 +152,8 @@ class Tracker:
         self.entry_trace = max(0, round(p.entry_trace_s * fps))
         self._entry_end: deque[int] = deque(maxlen=max(1, self.entry_trace))
         self._entry_last = -1
+        #: finished tracks already handed out by :meth:`measured_fronts`
+        self._finished_seen = 0
 
     # ------------------------------------------------------------------------------------
     def step_block(
@@ -562,6 +564,32 @@ class Tracker:
                 covered=tr.covered,
             )
         )
+
+    def measured_fronts(self, frame0: int) -> tuple[I64, F64]:
+        """Frames and fronts of the measurements made from ``frame0`` on.
+
+        Of the tracks still active and of those finished since the last call: called after
+        each :meth:`step_block`, while the window's STmap is at hand (the engine refines
+        them, :func:`pipeline.strands.subpixel_fronts`).
+        """
+        frames: list[int] = []
+        fronts: list[float] = []
+        for tr in self.active:
+            i = len(tr.frames)
+            while i > 0 and tr.frames[i - 1] >= frame0:
+                i -= 1
+            for q in range(i, len(tr.frames)):
+                if tr.det[q]:
+                    frames.append(tr.frames[q])
+                    fronts.append(tr.fronts[q])
+        f_out = [np.asarray(frames, dtype=np.int64)]
+        s_out = [np.asarray(fronts, dtype=np.float64)]
+        for raw in self.finished[self._finished_seen :]:
+            sel = raw.det & (raw.frames >= frame0)
+            f_out.append(raw.frames[sel])
+            s_out.append(raw.fronts[sel])
+        self._finished_seen = len(self.finished)
+        return np.concatenate(f_out), np.concatenate(s_out)
 
     def finish(self) -> list[RawTrack]:
         """End of video: close every active track and return all finished tracks.
