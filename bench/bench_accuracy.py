@@ -27,6 +27,7 @@ import sys
 import tempfile
 import time
 from collections import Counter
+from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -213,6 +214,40 @@ def speed_by_resolution(
             res = next(name for top, name in RESOLUTION_CLASSES if m.m_per_px[k] < top)
             out.setdefault((direction, res), []).append(float(rel[k]))
     return out
+
+
+def error_cells(errors: dict[tuple[str, str], list[float]], key: str) -> list[dict[str, Any]]:
+    """Rows of relative speed errors by (direction, ``key`` class) for the JSON summary."""
+    return [
+        {
+            "direction": d,
+            key: c,
+            "samples": len(v),
+            "median_abs_error_pct": float(np.median(np.abs(v))),
+            "median_error_pct": float(np.median(v)),
+        }
+        for (d, c), v in sorted(errors.items())
+    ]
+
+
+def print_error_cells(
+    title: str, rows: list[dict[str, Any]], key: str, classes: Sequence[str]
+) -> None:
+    """Print :func:`error_cells` rows: per direction and class, the share of the direction's
+    samples, the median |error| and the median signed error."""
+    if not rows:
+        return
+    print(f"{title}: share of the direction's samples, median |error| (median signed error)")
+    for d in DIRECTION_CLASSES:
+        cells = {r[key]: r for r in rows if r["direction"] == d}
+        n_dir = sum(r["samples"] for r in cells.values())
+        for c in classes:
+            if c in cells:
+                r = cells[c]
+                print(
+                    f"  {d:16} {c:24} {100 * r['samples'] / n_dir:5.1f} %  "
+                    f"{r['median_abs_error_pct']:6.2f} % ({r['median_error_pct']:+.2f} %)"
+                )
 
 
 def event_directions(where: dict[str, str], events_csv: Path) -> list[tuple[str, str, str]]:
@@ -451,26 +486,8 @@ def main() -> int:
             "share_under_3pct": float(np.mean(np.asarray(chain) < 3.0)) if chain else None,
             "median_measured_only": float(np.median(chain_measured)) if chain_measured else None,
         },
-        "speed_samples": [
-            {
-                "direction": d,
-                "kind": k,
-                "samples": len(v),
-                "median_abs_error_pct": float(np.median(np.abs(v))),
-                "median_error_pct": float(np.median(v)),
-            }
-            for (d, k), v in sorted(samples.items())
-        ],
-        "speed_samples_by_resolution": [
-            {
-                "direction": d,
-                "resolution": c,
-                "samples": len(v),
-                "median_abs_error_pct": float(np.median(np.abs(v))),
-                "median_error_pct": float(np.median(v)),
-            }
-            for (d, c), v in sorted(by_res_speed.items())
-        ],
+        "speed_samples": error_cells(samples, "kind"),
+        "speed_samples_by_resolution": error_cells(by_res_speed, "resolution"),
         "targets": {"count_accuracy": 0.97, "time_accuracy": 0.95, "speed_error_pct": 3.0},
     }
     print(
@@ -530,37 +547,14 @@ def main() -> int:
             f"{wc['median']:.2f} % over {wc['tracks']} tracks ({100 * wc['share_under_3pct']:.0f} % "
             f"of them under 3 %; measured samples only {wc['median_measured_only'] or 0:.2f} %)"
         )
-    if summary["speed_samples"]:
-        print(
-            "speed samples of matched tracks (true speed over 2 m/s), by where they lie: share of "
-            "the direction's samples, median |error| (median signed error)"
-        )
-        for d in DIRECTION_CLASSES:
-            cells = {r["kind"]: r for r in summary["speed_samples"] if r["direction"] == d}
-            n_dir = sum(r["samples"] for r in cells.values())
-            for k in SAMPLE_KINDS:
-                if k in cells:
-                    r = cells[k]
-                    print(
-                        f"  {d:16} {k:24} {100 * r['samples'] / n_dir:5.1f} %  "
-                        f"{r['median_abs_error_pct']:6.2f} % ({r['median_error_pct']:+.2f} %)"
-                    )
-    if summary["speed_samples_by_resolution"]:
-        print(
-            "the same samples by the road a scanline pixel covers at the true front: share of "
-            "the direction's samples, median |error| (median signed error)"
-        )
-        for d in DIRECTION_CLASSES:
-            cells = {r["resolution"]: r for r in summary["speed_samples_by_resolution"]
-                     if r["direction"] == d}  # fmt: skip
-            n_dir = sum(r["samples"] for r in cells.values())
-            for _, c in RESOLUTION_CLASSES:
-                if c in cells:
-                    r = cells[c]
-                    print(
-                        f"  {d:16} {c:24} {100 * r['samples'] / n_dir:5.1f} %  "
-                        f"{r['median_abs_error_pct']:6.2f} % ({r['median_error_pct']:+.2f} %)"
-                    )
+    print_error_cells(
+        "speed samples of matched tracks (true speed over 2 m/s), by where they lie",
+        summary["speed_samples"], "kind", SAMPLE_KINDS,
+    )  # fmt: skip
+    print_error_cells(
+        "the same samples by the road a scanline pixel covers at the true front",
+        summary["speed_samples_by_resolution"], "resolution", [c for _, c in RESOLUTION_CLASSES],
+    )  # fmt: skip
     if args.json:
         args.json.write_text(json.dumps(summary, indent=2))
     return 0
