@@ -1250,9 +1250,10 @@ def _subpixel(t: EngineTrack, ln: _Lane, keys: I64, vals: F64) -> EngineTrack:
     """
     if keys.size == 0 or t.det.size != t.frames.size or not t.det.any():
         return t
-    k = t.frames * (ln.length + 1) + np.rint(t.rows).astype(np.int64)
+    finite = np.isfinite(t.rows)
+    k = t.frames * (ln.length + 1) + np.rint(np.where(finite, t.rows, -1.0)).astype(np.int64)
     pos = np.minimum(np.searchsorted(keys, k), keys.size - 1)
-    hit = t.det & (keys[pos] == k)
+    hit = t.det & finite & (keys[pos] == k)
     if not hit.any():
         return t
     s = t.s_px.copy()

@@ -412,9 +412,11 @@ def subpixel_fronts(
         return out
     idx = np.arange(n_rows, dtype=np.float64)
     edge = np.interp(s_px - lead_px, arclen, idx)
-    r0 = np.rint(edge).astype(np.int64)
+    finite = np.isfinite(edge)
+    r0 = np.where(finite, np.rint(np.where(finite, edge, 0.0)), -1).astype(np.int64)
     w = halfwidth + _SUBPX_PAD
-    ok = (r0 - w >= 1) & (r0 + w + 1 < n_rows - 1) & (cols >= 0) & (cols < grey.shape[1])
+    ok = finite & (r0 - w >= 1) & (r0 + w + 1 < n_rows - 1)
+    ok &= (cols >= 0) & (cols < grey.shape[1])
     if not ok.any():
         return out
     k = np.flatnonzero(ok)

@@ -59,6 +59,8 @@ def test_weak_edges_and_fronts_at_the_ends_are_left_alone() -> None:
     assert np.isnan(subpixel_fronts(strong, np.array([0, 0]), near_ends, arclen)).all()
     empty = subpixel_fronts(strong, np.zeros(0, dtype=np.int64), np.zeros(0), arclen)
     assert empty.shape == (0,)
+    unknown = subpixel_fronts(strong, np.array([0, 5]), np.array([np.nan, 26.0]), arclen)
+    assert np.isnan(unknown).all()  # no front, and a column outside the map
 
 
 def _moving_car(length: int, n_frames: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
