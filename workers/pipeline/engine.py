@@ -461,10 +461,9 @@ class ScanlineEngine:
         if p.subpixel_fronts:
             fr, rows = ln.tracker.measured_fronts(win.core_start)
             if fr.size:
-                s = np.interp(rows, np.arange(ln.length, dtype=np.float64), ln.arclen)
-                ref = subpixel_fronts(g0, fr - win.start, s, ln.arclen)
+                ref = subpixel_fronts(g0, fr - win.start, _on_lane(rows, ln)[0], ln.arclen)
                 ok = np.isfinite(ref)
-                ln.subpx_keys.append(fr[ok] * (ln.length + 1) + np.rint(rows[ok]).astype(np.int64))
+                ln.subpx_keys.append(_front_keys(fr[ok], rows[ok], ln.length))
                 ln.subpx_s.append(ref[ok])
 
     # ------------------------------------------------------------------------------------
@@ -1231,6 +1230,12 @@ def _cleaned(t: EngineTrack, ln: _Lane, fps: float) -> EngineTrack:
     )
 
 
+def _front_keys(frames: I64, rows: F64, length: int) -> I64:
+    """One integer per (frame, nearest row) of a lane of ``length`` rows: the key under which
+    a refined front is stored and looked up (:attr:`_Lane.subpx_keys`)."""
+    return np.asarray(frames * (length + 1) + np.rint(rows).astype(np.int64), dtype=np.int64)
+
+
 def _refined_fronts(ln: _Lane) -> tuple[I64, F64]:
     """The lane's refined fronts, sorted by key (see :attr:`_Lane.subpx_keys`)."""
     if not ln.subpx_keys:
@@ -1251,7 +1256,7 @@ def _subpixel(t: EngineTrack, ln: _Lane, keys: I64, vals: F64) -> EngineTrack:
     if keys.size == 0 or t.det.size != t.frames.size or not t.det.any():
         return t
     finite = np.isfinite(t.rows)
-    k = t.frames * (ln.length + 1) + np.rint(np.where(finite, t.rows, -1.0)).astype(np.int64)
+    k = _front_keys(t.frames, np.where(finite, t.rows, -1.0), ln.length)
     pos = np.minimum(np.searchsorted(keys, k), keys.size - 1)
     hit = t.det & finite & (keys[pos] == k)
     if not hit.any():
