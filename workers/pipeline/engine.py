@@ -23,6 +23,7 @@ import math
 import os
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field, replace
+from typing import cast
 
 import cv2
 import numpy as np
@@ -701,9 +702,12 @@ def runs_reaching(mask: U8, col: I64, start: I64, zone: float) -> npt.NDArray[np
     """
     if col.size == 0:
         return np.zeros(0, dtype=bool)
-    _, lab, stats, _ = cv2.connectedComponentsWithStats(np.ascontiguousarray(mask), connectivity=8)
-    top = stats[:, cv2.CC_STAT_TOP]
-    return np.asarray(top[lab[start, col]] <= zone, dtype=bool)
+    _, lab_cv, stats, _ = cv2.connectedComponentsWithStats(
+        np.ascontiguousarray(mask), connectivity=8
+    )
+    lab = cast("npt.NDArray[np.int32]", lab_cv)  # no copy: typed for the index
+    top = cast("npt.NDArray[np.int32]", stats)[:, cv2.CC_STAT_TOP]
+    return np.asarray(top[lab[start, col]] <= zone, dtype=np.bool_)
 
 
 def motion_direction(g: U8, mask: U8) -> tuple[float, float]:

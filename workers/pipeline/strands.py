@@ -14,7 +14,7 @@ runs of foreground, the detections of :mod:`pipeline.trajectory`.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, cast
 
 import cv2
 import numpy as np
@@ -146,7 +146,8 @@ def shadow_fringes(mask: U8, shadow: B, max_frac: float, ends_only: bool = False
     sh = shadow & inside
     if not sh.any():
         return sh
-    n, lab, stats, _ = cv2.connectedComponentsWithStats(mask, connectivity=8)
+    n, lab_cv, stats, _ = cv2.connectedComponentsWithStats(mask, connectivity=8)
+    lab = cast("npt.NDArray[np.int32]", lab_cv)  # no copy: typed for the index
     area = stats[:, cv2.CC_STAT_AREA].astype(np.float64)
     lab_sh = lab[sh]
     shc = np.bincount(lab_sh, minlength=n).astype(np.float64)
@@ -267,7 +268,8 @@ def clean_blobs(
     mask : ndarray of uint8, shape (L, T)
     report : BlobReport
     """
-    n, lab, stats, _ = cv2.connectedComponentsWithStats(mask, connectivity=8)
+    n, lab_cv, stats, _ = cv2.connectedComponentsWithStats(mask, connectivity=8)
+    lab = cast("npt.NDArray[np.int32]", lab_cv)  # no copy: typed for the index
     if n <= 1:
         return mask, BlobReport(0, 0)
     x = stats[:, cv2.CC_STAT_LEFT]
