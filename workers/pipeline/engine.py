@@ -23,7 +23,6 @@ import math
 import os
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field, replace
-from typing import cast
 
 import cv2
 import numpy as np
@@ -57,6 +56,7 @@ from pipeline.strands import (
     column_runs,
     fine_strands,
     fuse,
+    label_components,
     shadow_fringes,
     subpixel_fronts,
     time_difference,
@@ -702,11 +702,8 @@ def runs_reaching(mask: U8, col: I64, start: I64, zone: float) -> npt.NDArray[np
     """
     if col.size == 0:
         return np.zeros(0, dtype=bool)
-    _, lab_cv, stats, _ = cv2.connectedComponentsWithStats(
-        np.ascontiguousarray(mask), connectivity=8
-    )
-    lab = cast("npt.NDArray[np.int32]", lab_cv)  # no copy: typed for the index
-    top = cast("npt.NDArray[np.int32]", stats)[:, cv2.CC_STAT_TOP]
+    _, lab, stats = label_components(np.ascontiguousarray(mask))
+    top = stats[:, cv2.CC_STAT_TOP]
     return np.asarray(top[lab[start, col]] <= zone, dtype=np.bool_)
 
 

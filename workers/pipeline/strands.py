@@ -23,6 +23,7 @@ import numpy.typing as npt
 U8 = npt.NDArray[np.uint8]
 B = npt.NDArray[np.bool_]
 I64 = npt.NDArray[np.int64]
+I32 = npt.NDArray[np.int32]
 
 
 def background_mask(g: U8, t1: I64, t2: I64) -> B:
@@ -77,6 +78,14 @@ def time_difference(g: U8, dt: int = 2, thrld: int = 10) -> B:
 #: (bench/README.md §6): +2.0 px for standing fronts, +2.8 to +3.6 px for moving ones. The
 #: georeferencing takes it off (:class:`pipeline.silhouette.FrontModel`, ``lead_px``).
 FRONT_LEAD_PX = 2.5
+
+
+def label_components(mask: U8) -> tuple[int, I32, I32]:
+    """8-connected components of a mask: count (background included), the label image and
+    the per-label stats of :func:`cv2.connectedComponentsWithStats`, typed for indexing
+    (OpenCV's stubs give both as ``Mat``; no copy is made)."""
+    n, lab, stats, _ = cv2.connectedComponentsWithStats(mask, connectivity=8)
+    return int(n), cast("I32", lab), cast("I32", stats)
 
 
 def fuse(
@@ -146,8 +155,7 @@ def shadow_fringes(mask: U8, shadow: B, max_frac: float, ends_only: bool = False
     sh = shadow & inside
     if not sh.any():
         return sh
-    n, lab_cv, stats, _ = cv2.connectedComponentsWithStats(mask, connectivity=8)
-    lab = cast("npt.NDArray[np.int32]", lab_cv)  # no copy: typed for the index
+    n, lab, stats = label_components(mask)
     area = stats[:, cv2.CC_STAT_AREA].astype(np.float64)
     lab_sh = lab[sh]
     shc = np.bincount(lab_sh, minlength=n).astype(np.float64)
@@ -268,8 +276,7 @@ def clean_blobs(
     mask : ndarray of uint8, shape (L, T)
     report : BlobReport
     """
-    n, lab_cv, stats, _ = cv2.connectedComponentsWithStats(mask, connectivity=8)
-    lab = cast("npt.NDArray[np.int32]", lab_cv)  # no copy: typed for the index
+    n, lab, stats = label_components(mask)
     if n <= 1:
         return mask, BlobReport(0, 0)
     x = stats[:, cv2.CC_STAT_LEFT]
