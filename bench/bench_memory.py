@@ -4,16 +4,23 @@ The long video is the short clip concatenated with itself (no re-encoding), so t
 statistics are the same and only the length differs. Target (issue 3): a 20-minute 2.7K
 video peaks at <= 1.5 GB and within 20 % of the peak for a 2-minute video.
 
+The default clip is ffmpeg's testsrc2, which has few vehicle-like strands. ``--synth SEED``
+uses a rendered intersection instead (``simt synth``, ``--synth-s`` seconds, looped to the
+short length), whose first ``--scanlines`` scanlines carry real traffic: the memory that
+grows with the number of tracks is then measured too.
+
 Usage::
 
     python bench/bench_memory.py                     # 2 min vs 20 min, 2704x1520
     python bench/bench_memory.py --size 1280x720 --short-s 60 --times 10
+    python bench/bench_memory.py --synth 31          # traffic: a 20 s scene looped
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import subprocess
 import sys
 import tempfile
 from pathlib import Path
@@ -34,21 +41,38 @@ def main() -> int:
     ap.add_argument("--scanlines", type=int, default=9)
     ap.add_argument("--json", type=Path)
     ap.add_argument("--short-video", type=Path, help="reuse this clip as the short video")
+    ap.add_argument(
+        "--synth", type=int, metavar="SEED", help="a rendered intersection (simt synth) instead"
+    )
+    ap.add_argument("--synth-s", type=float, default=20.0, help="length of the rendered scene")
     args = ap.parse_args()
 
     tmp = Path(tempfile.mkdtemp(prefix="simt-mem-"))
     short = tmp / "short.mp4"
     long = tmp / "long.mp4"
-    if args.short_video is not None:
-        short = args.short_video
-    else:
-        print(f"encoding {args.short_s:.0f} s {args.size} clip ...", file=sys.stderr)
-        make_testsrc(short, args.size, args.short_s, bitrate=args.bitrate)
-    loop_video(short, long, args.times)
     w, h = (int(x) for x in args.size.split("x"))
     sl = tmp / "scanlines.json"
-    write_json(sl, grid_scanlines(w, h, args.scanlines))
     simt = simt_command()
+    if args.synth is not None:
+        scene = tmp / "scene"
+        print(f"rendering a {args.synth_s:.0f} s {args.size} scene ...", file=sys.stderr)
+        subprocess.run(
+            [sys.executable, "-m", "simt", "synth", str(scene), "--seed", str(args.synth), "--seconds",
+             str(args.synth_s), "--size", args.size, "--crf", "18", "--quiet"],
+            check=True,
+        )  # fmt: skip
+        loop_video(scene / "video.mp4", short, max(1, round(args.short_s / args.synth_s)))
+        lines = json.loads((scene / "scanlines.json").read_text())
+        lines["scanlines"] = lines["scanlines"][: args.scanlines]
+        write_json(sl, lines)
+    else:
+        if args.short_video is not None:
+            short = args.short_video
+        else:
+            print(f"encoding {args.short_s:.0f} s {args.size} clip ...", file=sys.stderr)
+            make_testsrc(short, args.size, args.short_s, bitrate=args.bitrate)
+        write_json(sl, grid_scanlines(w, h, args.scanlines))
+    loop_video(short, long, args.times)
     res: dict[str, object] = {
         "size": args.size,
         "short_s": args.short_s,
@@ -70,9 +94,16 @@ def main() -> int:
         if code != 0:
             raise SystemExit(f"simt process failed on the {name} video")
         summ = json.loads((tmp / name / "summary.json").read_text())
-        res[name] = {"wall_s": wall, "peak_rss_mb": rss_kb / 1024, "frames": summ["frames"]}
+        vehicles = int(summ.get("vehicle_count", 0))
+        res[name] = {
+            "wall_s": wall,
+            "peak_rss_mb": rss_kb / 1024,
+            "frames": summ["frames"],
+            "vehicles": vehicles,
+        }
         print(
-            f"{name:5s}: {summ['frames']} frames, {wall:.1f} s, peak RSS {rss_kb / 1024:.0f} MB",
+            f"{name:5s}: {summ['frames']} frames, {vehicles} vehicles, {wall:.1f} s, "
+            f"peak RSS {rss_kb / 1024:.0f} MB",
             file=sys.stderr,
         )
     s_mb = res["short"]["peak_rss_mb"]  # type: ignore[index]

@@ -174,6 +174,11 @@ class PictureAccumulator:
     The buffer starts ``expected_cols`` wide and doubles when it fills (up to ``max_cols``):
     a short clip does not pay for a buffer sized for the longest one (on a virtual machine the
     first write to each page of a 10 MB buffer costs tens of milliseconds per scanline).
+    When ``expected_cols`` frames would not fit in ``max_cols`` columns, the accumulator starts
+    at the stride the whole clip ends with (the smallest power of two that fits it), and the
+    buffer is only as wide as that needs: the picture is the same column for column, but a
+    20-minute clip no longer holds ``max_cols`` columns at stride 1 that are halved later
+    (the peak memory then stays that of a 2-minute clip; bench/README.md).
 
     Parameters
     ----------
@@ -182,16 +187,21 @@ class PictureAccumulator:
     max_cols : int
         Width cap.
     expected_cols : int, optional
-        Initial width (e.g. the clip's frame count when known); default 1024.
+        Frames the clip is expected to have (its frame count, when known): sets the initial
+        stride and width; default 1024. A wrong estimate costs nothing but a coarser or a
+        regrown buffer.
     """
 
     def __init__(self, length: int, max_cols: int, expected_cols: int | None = None) -> None:
         self.length = int(length)
         self.max_cols = int(max(2, max_cols))
         cap = 1024 if not expected_cols or expected_cols < 1 else int(expected_cols)
-        self._img = np.zeros((self.length, min(self.max_cols, max(2, cap))), dtype=np.uint8)
-        self._n = 0
         self.stride = 1
+        while -(-cap // self.stride) > self.max_cols:
+            self.stride *= 2
+        cols = -(-cap // self.stride)
+        self._img = np.zeros((self.length, min(self.max_cols, max(2, cols))), dtype=np.uint8)
+        self._n = 0
         self.frames = 0
 
     def _reserve(self, cols: int) -> None:

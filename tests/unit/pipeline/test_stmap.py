@@ -72,3 +72,25 @@ def test_picture_accumulator_grows_from_its_expected_width() -> None:
     assert small.stride == large.stride
     np.testing.assert_array_equal(small.image(), large.image())
     assert small.image().shape[1] == min(300, total) or small.stride > 1
+
+
+def test_picture_accumulator_starts_at_the_stride_a_long_clip_ends_with() -> None:
+    # a clip announced as 20 x the cap: the same picture as halving from stride 1 on, in a
+    # buffer no wider than the picture (not max_cols columns at stride 1)
+    rng = np.random.default_rng(5)
+    frames = 20 * 64 + 13
+    blocks, total = [], 0
+    while total < frames:
+        n = int(min(rng.integers(1, 90), frames - total))
+        blocks.append(rng.integers(0, 256, (3, n), dtype=np.uint8))
+        total += n
+    known, unknown = PictureAccumulator(3, 64, expected_cols=frames), PictureAccumulator(3, 64)
+    assert known.stride == 32 and known._img.shape[1] == -(-frames // 32)
+    total = 0
+    for b in blocks:
+        known.add(b, total)
+        unknown.add(b, total)
+        total += b.shape[1]
+    assert known.stride == unknown.stride == 32
+    np.testing.assert_array_equal(known.image(), unknown.image())
+    assert known._img.nbytes < unknown._img.nbytes
