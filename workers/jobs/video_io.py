@@ -54,6 +54,69 @@ TRUNCATION_FRACTION = 0.9
 _URL = re.compile(r"^[A-Za-z][A-Za-z0-9+.-]*://")
 
 
+#: top-level ISO BMFF (MP4, MOV, 3GP) box types that may open a file
+_BMFF_FIRST = {b"ftyp", b"moov", b"mdat", b"free", b"skip", b"wide", b"pnot", b"uuid"}
+
+
+def mp4_problem(path: Path) -> str | None:
+    """Why an MP4 / MOV file that FFmpeg cannot open is broken, from its top-level boxes.
+
+    A camera or recorder that is stopped before it finishes writes the frames (``mdat``) but
+    not the index (``moov``) that an MP4 keeps after them, and FFmpeg then only says "invalid
+    data". This walks the box headers (8 or 16 bytes each) and names the cause.
+
+    Returns
+    -------
+    str or None
+        A sentence for the error message, or None when the file is not an ISO BMFF file or
+        its boxes look complete.
+    """
+    try:
+        size = path.stat().st_size
+        with path.open("rb") as fh:
+            pos, first = 0, True
+            boxes: set[bytes] = set()
+            while pos + 8 <= size:
+                fh.seek(pos)
+                head = fh.read(16)
+                box_size, kind = int.from_bytes(head[:4], "big"), head[4:8]
+                if first and kind not in _BMFF_FIRST:
+                    return None
+                first = False
+                if box_size == 1:
+                    if len(head) < 16:
+                        break
+                    box_size = int.from_bytes(head[8:16], "big")
+                elif box_size == 0:
+                    box_size = size - pos
+                if box_size < 8:
+                    return None  # not a box structure after all
+                boxes.add(kind)
+                if pos + box_size > size:
+                    name = kind.decode("latin-1")
+                    return (
+                        f"the file is truncated: its '{name}' box needs {pos + box_size} bytes "
+                        f"and the file has {size}"
+                        + (
+                            ""
+                            if b"moov" in boxes
+                            else " (the recording was cut off before its index, the 'moov' box, "
+                            "was written)"
+                        )
+                    )
+                pos += box_size
+    except OSError:
+        return None
+    if first:
+        return None
+    if b"moov" not in boxes:
+        return (
+            "the file has no index (no 'moov' box): the recording was stopped before it was "
+            "finished, or the file is still being written"
+        )
+    return None
+
+
 def is_stream(source: Path | str) -> bool:
     """Is ``source`` a stream (``rtsp://…``, ``tcp://…``, ``http://…``, ``-`` for stdin)?"""
     text = str(source)
@@ -132,7 +195,8 @@ class VideoReader:
             try:
                 self._container = av.open(str(self.path), mode="r")
             except (av.error.FFmpegError, OSError, ValueError) as exc:
-                raise VideoError(f"cannot open video {self.name}: {exc}") from exc
+                why = mp4_problem(self.path)
+                raise VideoError(f"cannot open video {self.name}: {why or exc}") from exc
         if not self._container.streams.video:
             self._container.close()
             raise VideoError(f"no video stream in {self.name}")

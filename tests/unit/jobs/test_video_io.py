@@ -96,6 +96,29 @@ def test_truncated_video_is_an_error(ramp_video: Path, tmp_path: Path) -> None:
                 pass
 
 
+def test_an_mp4_cut_before_its_index_says_so(ramp_video: Path, tmp_path: Path) -> None:
+    # a recorder stopped early writes the frames but not the 'moov' index after them; FFmpeg
+    # only says "invalid data", the error names the cause
+    data = ramp_video.read_bytes()
+    assert data.find(b"moov") > data.find(b"mdat")  # the muxer's default: index at the end
+    cut = tmp_path / "cut_early.mp4"
+    cut.write_bytes(data[: data.find(b"mdat") + 200])
+    with pytest.raises(VideoError, match=r"truncated.*'mdat'.*before its index"):
+        VideoReader(cut)
+    # the frames complete, the index missing
+    moov_at = data.find(b"moov") - 4
+    no_index = tmp_path / "no_index.mp4"
+    no_index.write_bytes(data[:moov_at])
+    with pytest.raises(VideoError, match="no index"):
+        VideoReader(no_index)
+    # not an MP4 at all: FFmpeg's own message
+    junk = tmp_path / "junk.mp4"
+    junk.write_bytes(b"this is not a video at all" * 100)
+    with pytest.raises(VideoError, match=r"cannot open video junk\.mp4") as err:
+        VideoReader(junk)
+    assert "moov" not in str(err.value)
+
+
 def test_pixels_outside_frame_rejected(ramp_video: Path) -> None:
     with VideoReader(ramp_video) as r, pytest.raises(VideoError, match="outside"):
         next(iter(r.iter_samples(np.array([[96, 0]]))))
