@@ -45,6 +45,11 @@ def main() -> int:
         "--synth", type=int, metavar="SEED", help="a rendered intersection (simt synth) instead"
     )
     ap.add_argument("--synth-s", type=float, default=20.0, help="length of the rendered scene")
+    ap.add_argument(
+        "--scanlines-file",
+        type=Path,
+        help="SCANLINES.json for --short-video (its first --scanlines; default: a grid)",
+    )
     args = ap.parse_args()
 
     tmp = Path(tempfile.mkdtemp(prefix="simt-mem-"))
@@ -71,7 +76,12 @@ def main() -> int:
         else:
             print(f"encoding {args.short_s:.0f} s {args.size} clip ...", file=sys.stderr)
             make_testsrc(short, args.size, args.short_s, bitrate=args.bitrate)
-        write_json(sl, grid_scanlines(w, h, args.scanlines))
+        if args.scanlines_file is not None:
+            lines = json.loads(args.scanlines_file.read_text())
+            lines["scanlines"] = lines["scanlines"][: args.scanlines]
+            write_json(sl, lines)
+        else:
+            write_json(sl, grid_scanlines(w, h, args.scanlines))
     loop_video(short, long, args.times)
     res: dict[str, object] = {
         "size": args.size,
