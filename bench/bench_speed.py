@@ -44,6 +44,13 @@ def main() -> int:
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--json", type=Path, help="write the results here")
     ap.add_argument("--params", type=Path, help="EngineParams overrides passed to simt process")
+    ap.add_argument(
+        "--decode-ahead",
+        type=int,
+        default=0,
+        metavar="FRAMES",
+        help="passed to simt process (the decoder runs on while a window is analysed)",
+    )
     args = ap.parse_args()
 
     ff = need_ffmpeg()
@@ -85,6 +92,7 @@ def main() -> int:
         str(out_dir),
         "--quiet",
         *(["--params", str(args.params)] if args.params else []),
+        *(["--decode-ahead", str(args.decode_ahead)] if args.decode_ahead else []),
     ]
     # warm the page cache once
     timed(ff_cmd)
