@@ -178,7 +178,7 @@ class PictureAccumulator:
     at the stride the whole clip ends with (the smallest power of two that fits it), and the
     buffer is only as wide as that needs: the picture is the same column for column, but a
     20-minute clip no longer holds ``max_cols`` columns at stride 1 that are halved later
-    (the peak memory then stays that of a 2-minute clip; bench/README.md).
+    (its peak memory over a 2-minute clip's fell from 1.20x to 1.11x; bench/README.md).
 
     Parameters
     ----------
@@ -188,8 +188,8 @@ class PictureAccumulator:
         Width cap.
     expected_cols : int, optional
         Frames the clip is expected to have (its frame count, when known): sets the initial
-        stride and width; default 1024. A wrong estimate costs nothing but a coarser or a
-        regrown buffer.
+        stride and width; default 1024. A wrong estimate costs at most a coarser picture
+        (too many frames announced) or a regrown buffer (too few).
     """
 
     def __init__(self, length: int, max_cols: int, expected_cols: int | None = None) -> None:
