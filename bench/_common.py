@@ -82,6 +82,13 @@ def grid_scanlines(w: int, h: int, n: int = 9, length: int = 1500) -> dict[str, 
     return {"scanlines": out}
 
 
+def first_scanlines(path: Path, n: int) -> dict[str, object]:
+    """The first ``n`` scanlines of a SCANLINES.json file."""
+    obj = json.loads(path.read_text())
+    obj["scanlines"] = obj["scanlines"][:n]
+    return dict(obj)
+
+
 def write_json(path: Path, obj: object) -> None:
     path.write_text(json.dumps(obj, indent=1))
 

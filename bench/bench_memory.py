@@ -27,7 +27,15 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from _common import grid_scanlines, loop_video, make_testsrc, simt_command, timed, write_json
+from _common import (
+    first_scanlines,
+    grid_scanlines,
+    loop_video,
+    make_testsrc,
+    simt_command,
+    timed,
+    write_json,
+)
 
 
 def main() -> int:
@@ -58,6 +66,7 @@ def main() -> int:
     w, h = (int(x) for x in args.size.split("x"))
     sl = tmp / "scanlines.json"
     simt = simt_command()
+    lines_file: Path | None = args.scanlines_file
     if args.synth is not None:
         scene = tmp / "scene"
         print(f"rendering a {args.synth_s:.0f} s {args.size} scene ...", file=sys.stderr)
@@ -67,21 +76,18 @@ def main() -> int:
             check=True,
         )  # fmt: skip
         loop_video(scene / "video.mp4", short, max(1, round(args.short_s / args.synth_s)))
-        lines = json.loads((scene / "scanlines.json").read_text())
-        lines["scanlines"] = lines["scanlines"][: args.scanlines]
-        write_json(sl, lines)
+        lines_file = scene / "scanlines.json"
+    elif args.short_video is not None:
+        short = args.short_video
     else:
-        if args.short_video is not None:
-            short = args.short_video
-        else:
-            print(f"encoding {args.short_s:.0f} s {args.size} clip ...", file=sys.stderr)
-            make_testsrc(short, args.size, args.short_s, bitrate=args.bitrate)
-        if args.scanlines_file is not None:
-            lines = json.loads(args.scanlines_file.read_text())
-            lines["scanlines"] = lines["scanlines"][: args.scanlines]
-            write_json(sl, lines)
-        else:
-            write_json(sl, grid_scanlines(w, h, args.scanlines))
+        print(f"encoding {args.short_s:.0f} s {args.size} clip ...", file=sys.stderr)
+        make_testsrc(short, args.size, args.short_s, bitrate=args.bitrate)
+    write_json(
+        sl,
+        first_scanlines(lines_file, args.scanlines)
+        if lines_file is not None
+        else grid_scanlines(w, h, args.scanlines),
+    )
     loop_video(short, long, args.times)
     res: dict[str, object] = {
         "size": args.size,

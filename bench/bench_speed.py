@@ -22,6 +22,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from _common import (
+    first_scanlines,
     grid_scanlines,
     make_testsrc,
     need_ffmpeg,
@@ -69,8 +70,7 @@ def main() -> int:
         frames = st.frames
         codec = st.codec_context.name
     if args.scanlines is not None:
-        sl = json.loads(args.scanlines.read_text())
-        sl["scanlines"] = sl["scanlines"][: args.max_scanlines]
+        sl = first_scanlines(args.scanlines, args.max_scanlines)
     else:
         sl = grid_scanlines(w, h, args.max_scanlines)
     sl_path = tmp / "scanlines.json"

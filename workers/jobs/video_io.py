@@ -71,18 +71,17 @@ def mp4_problem(path: Path) -> str | None:
         A sentence for the error message, or None when the file is not an ISO BMFF file or
         its boxes look complete.
     """
+    has_moov = False
     try:
         size = path.stat().st_size
         with path.open("rb") as fh:
-            pos, first = 0, True
-            boxes: set[bytes] = set()
+            if fh.read(8)[4:8] not in _BMFF_FIRST:
+                return None
+            pos = 0
             while pos + 8 <= size:
                 fh.seek(pos)
                 head = fh.read(16)
                 box_size, kind = int.from_bytes(head[:4], "big"), head[4:8]
-                if first and kind not in _BMFF_FIRST:
-                    return None
-                first = False
                 if box_size == 1:
                     if len(head) < 16:
                         break
@@ -91,25 +90,19 @@ def mp4_problem(path: Path) -> str | None:
                     box_size = size - pos
                 if box_size < 8:
                     return None  # not a box structure after all
-                boxes.add(kind)
+                has_moov = has_moov or kind == b"moov"
                 if pos + box_size > size:
-                    name = kind.decode("latin-1")
+                    hint = "" if has_moov else (
+                        " (the recording was cut off before its index, the 'moov' box, was written)"
+                    )
                     return (
-                        f"the file is truncated: its '{name}' box needs {pos + box_size} bytes "
-                        f"and the file has {size}"
-                        + (
-                            ""
-                            if b"moov" in boxes
-                            else " (the recording was cut off before its index, the 'moov' box, "
-                            "was written)"
-                        )
+                        f"the file is truncated: its '{kind.decode('latin-1')}' box needs "
+                        f"{pos + box_size} bytes and the file has {size}{hint}"
                     )
                 pos += box_size
     except OSError:
         return None
-    if first:
-        return None
-    if b"moov" not in boxes:
+    if not has_moov:
         return (
             "the file has no index (no 'moov' box): the recording was stopped before it was "
             "finished, or the file is still being written"
